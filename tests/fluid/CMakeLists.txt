@@ -48,5 +48,5 @@ if(GRAINFLOW_HAVE_PETSC AND MPIEXEC_EXECUTABLE)
   set_tests_properties(FluidMpi.GrainRunOnTwoRanksIsRefused PROPERTIES
     PASS_REGULAR_EXPRESSION "grainflow: error: [^\n]*this 2D run cannot run on 2 MPI ranks")
   set_tests_properties(FluidMpi.ErrorOnOneRankEndsTheJob PROPERTIES
-    PASS_REGULAR_EXPRESSION "grainflow \\(MPI rank 0 of 2\\): error: [^\n]*cannot create directory[^\n]*\n\\(the other ranks did not fail: aborting the MPI job\\)")
+    PASS_REGULAR_EXPRESSION "grainflow \\(MPI rank 0 of 2\\): error: [^\n]*cannot create directory[^\n]*\n\\(the other ranks did not fail within [0-9.e+]+ s: aborting the MPI job\\)")
 endif()

@@ -235,3 +235,17 @@ TEST(PetscSolver, BadPetscOptionIsAnError) {
   o.options = "-pc_type no_such_preconditioner";
   EXPECT_THROW(make_linear_solver(o, 2), Error);
 }
+
+// A failed MPI rank waits for the others at least twice the longest step seen (all_ranks_failed):
+// a rank 0 slowed by a long output write must still be counted as failing alike, not as healthy.
+TEST(LinearSolvers, FailedRankWaitsTwiceTheLongestStep) {
+  fluid::StepIntervals intervals;
+  EXPECT_EQ(intervals.wait_seconds(5.0), 5.0);  // before any step: the floor
+  intervals.note(100.0);
+  intervals.note(101.0);
+  intervals.note(109.0);  // an 8 s step (output written)
+  intervals.note(110.0);
+  EXPECT_EQ(intervals.longest(), 8.0);
+  EXPECT_EQ(intervals.wait_seconds(5.0), 16.0);
+  EXPECT_EQ(intervals.wait_seconds(30.0), 30.0);
+}

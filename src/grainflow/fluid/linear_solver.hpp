@@ -112,9 +112,29 @@ void start_mpi_if_launched();
 int mpi_rank();
 int mpi_size();
 // After an error on this rank of a run on several ranks: returns true when every rank failed
-// (within timeout_seconds: the ranks then end together, rank 0 reporting); otherwise writes the
-// message to stderr with the rank and aborts the whole job (MPI_Abort), as the other ranks would
-// wait for this one forever.
+// (the ranks then end together, rank 0 reporting); otherwise writes the message to stderr with the
+// rank and aborts the whole job (MPI_Abort), as the other ranks would wait for this one forever.
+// "Every rank failed" is decided by waiting for the others: at least timeout_seconds, and at least
+// twice the longest interval between two note_step_done calls (MPI's start counting as the first).
+// The ranks meet in the fluid solve of every step, so an error that every rank hits reaches the
+// slowest one (rank 0 also writes the output) within one such interval of the first.
 bool all_ranks_failed(const std::string& message, int exit_code, double timeout_seconds);
+// Called by the run loop after every step, output and checkpoint included (see all_ranks_failed).
+void note_step_done();
+
+// The longest interval between successive times passed to note (seconds, any origin).
+class StepIntervals {
+ public:
+  void note(double t) {
+    if (last_ >= 0.0 && t - last_ > longest_) longest_ = t - last_;
+    last_ = t;
+  }
+  double longest() const { return longest_; }
+  // How long a failed rank waits for the others: floor_seconds, or twice the longest interval.
+  double wait_seconds(double floor_seconds) const { return floor_seconds > 2.0 * longest_ ? floor_seconds : 2.0 * longest_; }
+
+ private:
+  double last_ = -1.0, longest_ = 0.0;
+};
 
 }  // namespace grainflow::fluid

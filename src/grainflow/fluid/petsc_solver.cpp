@@ -81,6 +81,11 @@ class PetscRuntime {
   // A communicator of its own for the error agreement (all_ranks_failed), so that its collective
   // cannot match one that another rank is blocked in.
   MPI_Comm error_communicator() const { return error_communicator_; }
+  // The step intervals that bound how long a failed rank waits for the others (all_ranks_failed).
+  void note_time() {
+    intervals_.note(std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count());
+  }
+  double error_wait_seconds(double floor_seconds) const { return intervals_.wait_seconds(floor_seconds); }
 
  private:
   PetscRuntime() {
@@ -95,6 +100,7 @@ class PetscRuntime {
     MPI_Comm_rank(PETSC_COMM_WORLD, &rank_);
     MPI_Comm_size(PETSC_COMM_WORLD, &size_);
     if (size_ > 1) MPI_Comm_dup(PETSC_COMM_WORLD, &error_communicator_);
+    note_time();
   }
   ~PetscRuntime() {
     if (error_communicator_ != MPI_COMM_NULL) MPI_Comm_free(&error_communicator_);
@@ -104,6 +110,7 @@ class PetscRuntime {
   int n_solvers_ = 0;
   int rank_ = 0, size_ = 1;
   MPI_Comm error_communicator_ = MPI_COMM_NULL;
+  StepIntervals intervals_;
 };
 
 std::string number(double x) {
@@ -507,12 +514,17 @@ void start_mpi_if_launched() {
   if (launched_ranks() > 1) PetscRuntime::instance();
 }
 
+void note_step_done() {
+  if (PetscRuntime::started()) PetscRuntime::instance().note_time();
+}
+
 int mpi_rank() { return PetscRuntime::started() ? PetscRuntime::instance().rank() : 0; }
 int mpi_size() { return PetscRuntime::started() ? PetscRuntime::instance().size() : 1; }
 
 bool all_ranks_failed(const std::string& message, int exit_code, double timeout_seconds) {
   if (mpi_size() == 1) return true;
   PetscRuntime& runtime = PetscRuntime::instance();
+  const double wait_seconds = runtime.error_wait_seconds(timeout_seconds);
   int one = 1, n_failed = 0;
   MPI_Request request;
   MPI_Iallreduce(&one, &n_failed, 1, MPI_INT, MPI_SUM, runtime.error_communicator(), &request);
@@ -521,11 +533,11 @@ bool all_ranks_failed(const std::string& message, int exit_code, double timeout_
     int done = 0;
     MPI_Test(&request, &done, MPI_STATUS_IGNORE);
     if (done) return true;
-    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > timeout_seconds) break;
+    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > wait_seconds) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   std::cerr << "\ngrainflow (MPI rank " << runtime.rank() << " of " << runtime.size() << "): " << message
-            << "\n(the other ranks did not fail: aborting the MPI job)\n"
+            << "\n(the other ranks did not fail within " << wait_seconds << " s: aborting the MPI job)\n"
             << std::flush;
   MPI_Abort(PETSC_COMM_WORLD, exit_code);
   return false;

@@ -29,5 +29,6 @@ void start_mpi_if_launched() {
 int mpi_rank() { return 0; }
 int mpi_size() { return 1; }
 bool all_ranks_failed(const std::string&, int, double) { return true; }
+void note_step_done() {}
 
 }  // namespace grainflow::fluid

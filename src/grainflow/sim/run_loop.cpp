@@ -190,6 +190,7 @@ class Loop {
     write_monitor_row(seconds_since(t0));
     if (step_ % output_every == 0 || step_ == n) write_fields();
     if ((checkpoint_every > 0 && step_ % checkpoint_every == 0) || step_ == n) write_checkpoint();
+    fluid::note_step_done();
     return note;
   }
 
