@@ -3,6 +3,8 @@
 
     /usr/bin/python3 make_packings.py [path/to/grainflow]      (default: ../../grainflow, the repo's launcher)
     /usr/bin/python3 make_packings.py --sedimented [path/to/grainflow]    sedimented.csv only (about 65 s of CPU)
+    /usr/bin/python3 make_packings.py --resting-law [--sedimented] [path/to/grainflow]   the same pours under the
+        contact solver's present default law instead of the gap law (other packings: see below)
 
 Both are made of the same grains (disks, radii uniform in [0.8, 1.2] mm, the same random fill, seed 5)
 poured dry between the walls of the example (the left wall, the rough floor and the closed gate at
@@ -22,6 +24,15 @@ packings, by letting the grains settle through the liquid: the same 380 disks, f
 [0, W] x [0, 78 mm] (the tank is 80 mm deep), at mu = 1, in the example's liquid behind the closed
 gate (raised to the top of the tank), for 6 s; then cut at H0 and written as they are, still
 consolidating (README.md, "A sedimented column").
+
+The pours and rests use the contact solver's former gap law (contact.allowed_overlap = 0: every
+overlap corrected within the sub-step), with which the committed loose.csv, dense.csv and
+sedimented.csv were made (2026-12-13, before the resting-contact law became the default): this
+script rebuilds loose.csv and dense.csv from it byte for byte (checked on the tree of 2026-12-13
+17:20 UTC), but not sedimented.csv (made 12:10 UTC; the coupled run it comes from has changed since:
+on the tree of 17:30 UTC --sedimented gives 297 disks, interior area fraction 0.760). --resting-law
+pours under the present default (allowed_overlap = 0.5, rest_tolerance = 0.1) instead; on that
+tree it gives 305 and 323 disks, interior area fractions 0.797 and 0.835 (README.md, "Limits").
 """
 import base64
 import pathlib
@@ -36,6 +47,8 @@ import numpy as np
 import make_case
 
 W, H0 = make_case.W, 0.032   # column width and height [m]
+# the law the committed packings were made with (the docstring); --resting-law: the solver's default
+GAP_LAW = "--resting-law" not in sys.argv[1:]
 COUNT, FILL = 380, 0.085  # grains poured, from a random fill of [0, W] x [0, FILL]
 HERE = pathlib.Path(__file__).resolve().parent
 
@@ -65,6 +78,7 @@ checkpoint_interval = 0
 contacts = false
 [contact]
 friction = {mu}
+{"allowed_overlap = 0.0" if GAP_LAW else ""}
 [[materials]]
 name = "glass"
 density = 2500
@@ -107,6 +121,7 @@ def sedimented(grainflow):
                 f"grains[0].count={COUNT}", "grains[0].radius=0.8e-3", "grains[0].radius_max=1.2e-3", "grains[0].seed=5",
                 "contact.friction=1.0", "boundaries[1].motion_start=100", f"boundaries[1].points=[{W},0,{W},0.08]",
                 "time.end=6.0", "output.interval=6.0"]
+        sets += ["contact.allowed_overlap=0"] if GAP_LAW else []
         subprocess.run([grainflow, "run", str(HERE / "case.toml"), "-o", str(out), "--quiet"] +
                        [a for kv in sets for a in ("--set", kv)], check=True)
         x, r = read_vtp(out / "grains_000001.vtp")
@@ -119,7 +134,7 @@ def sedimented(grainflow):
 
 
 def main():
-    args = [a for a in sys.argv[1:] if a != "--sedimented"]
+    args = [a for a in sys.argv[1:] if a not in ("--sedimented", "--resting-law")]
     grainflow = args[0] if args else str(HERE.parents[1] / "grainflow")
     if "--sedimented" in sys.argv[1:]:
         sedimented(grainflow)

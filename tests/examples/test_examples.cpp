@@ -230,8 +230,10 @@ TEST(ColumnCollapseExample, ColumnsCollapseAndRunOutWithinThePublishedPrefactors
 //  - the instability: the front's roughness sigma (below) at 0.25 s exceeds two mean grain diameters
 //    (fingers and bubbles longer than two grains, against the lattice's 0.02 mm at the start) and five
 //    times the largest roughness of the dry control during its fall (measured: 2.40 mm in water,
-//    0.020 mm dry, the lattice's own; 0.11 mm once it has landed). The control shows that gravity and
-//    the contacts alone do not roughen the front: the water's counter-flow through the layer does;
+//    2.69 mm after the exact momentum exchange of 2026-12-13, with the gap law and with the
+//    resting-contact law alike; 0.020 mm dry, the lattice's own; 0.11 mm once it has landed). The
+//    control shows that gravity and the contacts alone do not roughen the front: the water's
+//    counter-flow through the layer does;
 //  - volume balance sum_i eps_i V_i + sum_g V_g = |cell| at every step to 1e-12 (relative): PCM gives
 //    every grain's volume to the nodes exactly while no node is clamped and every centre is in the
 //    mesh (docs/coupling.md), both also checked;
@@ -343,13 +345,13 @@ TEST(RayleighTaylorExample, FingersGrowInWaterWhileTheDryLayerFallsFlat) {
 // this test runs 4 (2 s), and the same bed for 1 s in still water as the control. Checks:
 //  - sorting comes from the pulsation: the quartz's mean height minus the hematite's, S = y_q - y_h,
 //    rises by more than 3 d = 6 mm over the 4 pulses (measured: -2.0 mm -> +5.2 to +6.5 mm on the
-//    coupler's builds of 07:20-07:37 UTC, 2026-12-13; the full run reaches +11.4 to +12.5 mm, the
-//    bed's height being 24 mm) and ends above 2 d (the hematite under the
-//    quartz), while in still water, where the bed only compacts, S changes by less than 0.5 mm
-//    (measured: 0.26 mm). The physics: on each downstroke the heavy grains settle faster (their
-//    terminal velocity in water is 0.41 m/s against 0.25 m/s, Di Felice's law) and sink through the
-//    loosened bed (the differential-acceleration mechanism of jigging, e.g. Wills' Mineral
-//    Processing Technology, ch. 10);
+//    coupler's builds of 07:20-07:37 UTC, 2026-12-13; -> +6.8 mm with the resting-contact law, tree
+//    of 17:00 UTC; the full run reaches +11.4 to +12.5 mm, the bed's height being 24 mm) and ends
+//    above 2 d (the hematite under the quartz), while in still water, where the bed only compacts,
+//    S changes by less than 0.5 mm (measured: 0.26-0.27 mm). The physics: on each downstroke the
+//    heavy grains settle faster (their terminal velocity in water is 0.41 m/s against 0.25 m/s, Di
+//    Felice's law) and sink through the loosened bed (the differential-acceleration mechanism of
+//    jigging, e.g. Wills' Mineral Processing Technology, ch. 10);
 //  - mass: every grain stays (288 at every output, in the mesh), and the volume balance
 //    sum_i eps_i V_i + sum_g V_g = |jig| holds at every step to 1e-12 with no clamped node (PCM,
 //    docs/coupling.md; measured 1.6e-15);
@@ -450,8 +452,8 @@ TEST(JiggingExample, PulsedFlowSinksTheHeavyGrainsAndStillWaterDoesNot) {
 //    water, U_t = 0.232 m/s (Di Felice's law at eps = 1, Dallavalle's C_d = (0.63 + 4.8/sqrt(Re))^2,
 //    computed here): a grain is driven down the slope by only the along-slope part of its buoyant
 //    weight, so relative to the water it is slower than U_t; only water dragged along by the
-//    avalanche could carry it faster. Measured: 0.182 m/s at most over 0.1 s windows. The dry front
-//    exceeds U_t (measured 0.50 m/s), so the bound is not met trivially;
+//    avalanche could carry it faster. Measured: 0.182-0.184 m/s at most over 0.1 s windows. The dry
+//    front exceeds U_t (measured 0.50-0.52 m/s), so the bound is not met trivially;
 //  - the rods stay rigid and whole (49 bodies of 3 spheres; their length unchanged to 1e-9 m), the
 //    volume balance holds at every step to 1e-12 with no clamped node and every grain in the mesh,
 //    and the immersed front has slowed down to below a tenth of its fastest by the end (measured
@@ -568,6 +570,9 @@ TEST(AvalancheExample, ImmersedRodsRunOutShorterThanDryAndNoFasterThanTerminalVe
 // reproduce, on runs shortened to 1.5 s: the dense half of (2), and (3) read at a fixed time so that
 // a shortened run can check it (the loose front has advanced further at 1.5 s: 20.6 and 20.1 mm
 // against 16.6 and 16.5 mm on the two builds; that reading was chosen after the full runs).
+// With the resting-contact law (the grain solver's default since 2026-12-13 afternoon; tree of
+// 17:00 UTC): (1) 0.88; (2) dense -90.0 Pa, loose -75.2 Pa, against rest-state means of +15.8 / +1.5 Pa;
+// 1.5 s fronts 18.7 (loose) and 16.4 mm (dense). The bounds are unchanged.
 // The published criteria are the disabled test below (run with --gtest_also_run_disabled_tests).
 namespace {
 struct ImmersedCollapse {
@@ -632,8 +637,8 @@ TEST(ImmersedCollapseExample, DenseColumnSucksLiquidInAndFlowsSlowerThanTheLoose
 }
 
 // Disabled: the published criteria (1) and the loose half of (2), not reproduced by the 2D model
-// (measured 0.93 / 1.01 and -10 / +38 Pa on two builds; see above and the example's README). Full
-// 5 s runs, about 40 s of CPU.
+// (measured 0.93 / 1.01 and -10 / +38 Pa on two builds, 0.88 and -75 Pa with the resting-contact law;
+// see above and the example's README). Full 5 s runs, about 70 s of CPU at load 8.
 TEST(ImmersedCollapseExample, DISABLED_DenseRunoutIsHalfTheLooseOneAndTheLoosePorePressureIsPositive) {
   const ImmersedCollapse loose = run_immersed("loose", 5.0), dense = run_immersed("dense", 5.0);
   const double ratio = (dense.front.back() - 0.04) / (loose.front.back() - 0.04);
