@@ -6,8 +6,10 @@
 // fraction of the interior (centres more than 5 d from the walls, the floor and the top grain).
 // Usage: bench_grains_settle [n_grains=10000] [t_end=1.0] [dim=3] [dt=1e-3]; GRAINFLOW_LOOSE_RESIDUAL=1 in the
 // environment uses the interpenetration-only residual (SolverParameters::strict_residual = false);
-// GRAINFLOW_RELAXATION=w and GRAINFLOW_RELAXATION_DELAY=k set SolverParameters::relaxation(_delay);
+// GRAINFLOW_RELAXATION=w and GRAINFLOW_RELAXATION_DELAY=k set SolverParameters::relaxation(_delay)
+// (default 1 and 0: plain NLGS; GRAINFLOW_RELAXATION=1.5 gives the over-relaxed sweeps);
 // GRAINFLOW_ANDERSON=m and GRAINFLOW_ANDERSON_DELAY=k set SolverParameters::anderson_depth(_delay);
+// GRAINFLOW_SYMMETRIC=1 alternates forward and backward sweeps (SolverParameters::symmetric_sweeps);
 // GRAINFLOW_NO_SKIP=1 sweeps every contact (SolverParameters::skip_open_contacts = false);
 // GRAINFLOW_SKIN=s sets SolverParameters::verlet_skin_relative (0: a full detection every sub-step);
 // GRAINFLOW_NETWORK=1 turns on the whole-network accelerator (SolverParameters::network_solver),
@@ -58,6 +60,7 @@ int run(int n, double t_end, double dt) {
   // the environment's solver options (after a load, which restores the saved ones)
   if (std::getenv("GRAINFLOW_LOOSE_RESIDUAL")) s.parameters.strict_residual = false;
   if (std::getenv("GRAINFLOW_NO_SKIP")) s.parameters.skip_open_contacts = false;
+  if (std::getenv("GRAINFLOW_SYMMETRIC")) s.parameters.symmetric_sweeps = true;
   if (const char* k = std::getenv("GRAINFLOW_SKIN")) s.parameters.verlet_skin_relative = std::atof(k);
   if (const char* w = std::getenv("GRAINFLOW_RELAXATION")) s.parameters.relaxation = std::atof(w);
   if (const char* d = std::getenv("GRAINFLOW_RELAXATION_DELAY")) s.parameters.relaxation_delay = std::atoi(d);

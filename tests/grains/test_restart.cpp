@@ -205,20 +205,59 @@ static long pile_sweeps(const std::function<void(SolverParameters&)>& configure)
   return sweeps;
 }
 
+// Over-relaxation (SolverParameters::relaxation, contact.relaxation; 1.5 is the factor measured best
+// with a margin, docs/performance.md) against plain NLGS (relaxation 1, the default).
 TEST(Solver, OverRelaxationConvergesToTheToleranceInFewerSweepsOnAPile) {
   const long plain = pile_sweeps([](SolverParameters&) {});
-  const long relaxed = pile_sweeps([](SolverParameters& p) {
+  const long relaxed = pile_sweeps([](SolverParameters& p) { p.relaxation = 1.5; });
+  const long relaxed_16 = pile_sweeps([](SolverParameters& p) {
     p.relaxation = 1.6;
     p.relaxation_delay = 0;
   });
+  EXPECT_EQ(SolverParameters{}.relaxation, 1.0);  // plain sweeps by default (grain_system.hpp: why)
   EXPECT_LT(relaxed, plain);
-  std::printf("NLGS sweeps over 40 steps: plain %ld, relaxation 1.6: %ld\n", plain, relaxed);
+  EXPECT_LT(relaxed_16, plain);
+  std::printf("NLGS sweeps over 40 steps: plain %ld, relaxation 1.5: %ld, relaxation 1.6: %ld\n", plain, relaxed,
+              relaxed_16);
 }
 
-// The same pile with Anderson mixing of the NLGS sweeps (SolverParameters::anderson_depth).
+// Over-relaxation is for moving piles only: in a sub-step that starts with every body slower than
+// rest_speed tol / h the sweeps are plain, so a resting stack (5 disks / spheres on a floor, 300 steps)
+// follows plain NLGS bit for bit, sweep for sweep, and ends exactly at rest, as test_rest.cpp and
+// test_resting.cpp ask (an over-relaxed resting stack keeps velocities up to tol / h: 2-15e-6 m/s,
+// measured before this rule, docs/performance.md).
+template <int dim>
+static void expect_plain_sweeps_at_rest() {
+  auto run = [](double relaxation, long& sweeps) {
+    GrainSystem<dim> s;
+    s.gravity = test::up<dim>(-9.81);
+    test::add_floor(s);
+    const double r = 0.01;
+    for (int i = 0; i < 5; ++i) s.add_grain(test::up<dim>(r + 2 * r * i), r, 2500, 0);
+    s.set_friction(0, 0, 0.5);
+    s.parameters.relaxation = relaxation;
+    s.parameters.relaxation_delay = 0;
+    sweeps = 0;
+    for (int k = 0; k < 300; ++k) sweeps += s.step(1e-3).n_iterations;
+    return s;
+  };
+  long plain_sweeps = 0, relaxed_sweeps = 0;
+  const GrainSystem<dim> plain = run(1.0, plain_sweeps);
+  const GrainSystem<dim> relaxed = run(1.6, relaxed_sweeps);
+  expect_same(plain, relaxed);
+  EXPECT_EQ(relaxed_sweeps, plain_sweeps);
+  for (std::size_t b = 0; b < relaxed.n_bodies(); ++b) EXPECT_LT(relaxed.bodies.v[b].norm(), 1e-6) << "body " << b;
+  std::printf("%dD resting stack of 5, 300 steps: %ld sweeps plain and relaxed\n", dim, relaxed_sweeps);
+}
+TEST(Solver, OverRelaxationLeavesARestingStackToPlainSweeps2D) { expect_plain_sweeps_at_rest<2>(); }
+TEST(Solver, OverRelaxationLeavesARestingStackToPlainSweeps3D) { expect_plain_sweeps_at_rest<3>(); }
+
+// The same pile with Anderson mixing of the NLGS sweeps (SolverParameters::anderson_depth), both
+// runs without over-relaxation.
 TEST(Solver, AndersonMixingConvergesToTheToleranceInFewerSweepsOnAPile) {
-  const long plain = pile_sweeps([](SolverParameters&) {});
+  const long plain = pile_sweeps([](SolverParameters& p) { p.relaxation = 1.0; });
   const long mixed = pile_sweeps([](SolverParameters& p) {
+    p.relaxation = 1.0;
     p.anderson_depth = 5;
     p.anderson_delay = 3;
   });

@@ -5,6 +5,7 @@
 // element (segment, triangle or vertex; no body, the wall's velocity is prescribed). The normal n
 // points from b towards a; the gap g is the signed distance between the surfaces (< 0: overlap).
 // The local frame is (n, t1[, t2]); impulses are stored in that frame, impulse[0] = p_n.
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -52,6 +53,20 @@ struct ContactSet {
   void clear() {
     key.clear(); particle.clear(); other.clear(); kind.clear(); body_a.clear(); body_b.clear(); tag.clear();
     gap.clear(); frame.clear(); ra.clear(); rb.clear(); point.clear(); wall_velocity.clear();
+  }
+  // Sizes the geometric arrays (new entries uninitialised for the Eigen types; no reallocation once
+  // capacity is reached): the detection writes its contacts in place.
+  void resize(std::size_t n) {
+    key.resize(n); particle.resize(n); other.resize(n); kind.resize(n); body_a.resize(n); body_b.resize(n);
+    tag.resize(n); gap.resize(n); frame.resize(n); ra.resize(n); rb.resize(n); point.resize(n);
+    wall_velocity.resize(n);
+  }
+  // Moves the geometric entries [from, from + n) to [to, to + n), to <= from.
+  void move_down(std::size_t to, std::size_t from, std::size_t n) {
+    if (to == from || n == 0) return;
+    auto mv = [&](auto& a) { std::copy(a.begin() + from, a.begin() + from + n, a.begin() + to); };
+    mv(key); mv(particle); mv(other); mv(kind); mv(body_a); mv(body_b); mv(tag); mv(gap); mv(frame); mv(ra);
+    mv(rb); mv(point); mv(wall_velocity);
   }
   // Sizes the solver arrays to the geometric ones (no reallocation once capacity is reached).
   void resize_solver_data() {

@@ -79,14 +79,17 @@ struct SolverParameters {
   bool symmetric_sweeps = false;     // alternate forward and backward NLGS sweeps (not faster on piles)
   // Over-relaxation factor w of the normal update, p_n <- max(0, p_n - w (u_n + g/h) / W_nn)
   // (projected SOR, convergent for 0 < w < 2 on the frictionless problem), used only by a solve
-  // still unconverged after relaxation_delay plain sweeps; its last sweeps are plain again (w = 1)
-  // so that the converged state is checked as it is. 1 (default): plain NLGS throughout. With
-  // relaxation_delay = 0, w = 1.6 halves the sweeps of the 1 s, 1e4-sphere settling benchmark
-  // (56519 -> 26299; w = 1.6 with the delay of 20: 52474). Not the default: it lands a resting stack
-  // on another state within the tolerance, whose velocities (<= tol / h) are not the near-zero ones
-  // that plain NLGS reaches there (test_rest.cpp asserts 1e-6 m/s).
+  // still unconverged after relaxation_delay plain sweeps, and never in a sub-step that starts at
+  // rest (every body slower than rest_speed tol / h: plain sweeps bring a resting pile to exact
+  // rest); its last sweeps are plain again (w = 1) so that the converged state is checked as it is.
+  // 1 (default): plain NLGS throughout. 1.5 from the first sweep (contact.relaxation = 1.5): 1.29
+  // times fewer sweeps (1.18 times less CPU) on the 1 s, 1e4-sphere settling benchmark (20429 ->
+  // 15870 with the resting-contact law; 1.58 times fewer in its compaction, the first 0.1 s); w = 1.6
+  // does a little better there (14349), w = 1.7 is 2.6 times worse than plain on the compaction
+  // (docs/performance.md, session 6). Not yet the default: it changes the iterates of every run, and
+  // the examples' published comparisons were measured with plain sweeps (to be remeasured first).
   double relaxation = 1.0;
-  int relaxation_delay = 20;
+  int relaxation_delay = 0;
   // Anderson acceleration (Anderson 1965; Walker & Ni 2011, SIAM J. Numer. Anal. 49) of the NLGS
   // sweep seen as a fixed-point map p <- G(p) on the impulses: after anderson_delay plain sweeps,
   // every second sweep's output is replaced by the combination of the last anderson_depth + 1
@@ -270,6 +273,7 @@ class GrainSystem {
   ContactSet<dim> contacts_;
   std::vector<WorldInertia> world_inverse_inertia_;  // 0 for fixed bodies
   std::vector<double> effective_inverse_mass_;       // 0 for fixed bodies
+  std::vector<double> scalar_inverse_inertia_;       // s where the world inverse inertia is s I, else NaN
   std::vector<Vec> particle_x_;
   std::vector<Vec> free_v_;          // v* and w* of the sub-step, before any impulse (Anderson mixing)
   std::vector<Spin> free_omega_;
@@ -283,8 +287,8 @@ class GrainSystem {
   NetworkWorkspace<dim> network_;  // whole-network accelerator (SolverParameters::network_solver)
   std::vector<int> cell_start_, cell_particles_, particle_cell_, cell_cursor_;
   std::vector<int> cell_wall_start_, cell_walls_;  // boundary elements per cell, encoded kind|index
-  std::vector<ContactSet<dim>> thread_contacts_;
-  std::vector<std::vector<ContactCandidate<dim>>> thread_candidates_;
+  std::vector<std::vector<ContactCandidate<dim>>> thread_candidates_;  // a particle's wall contacts
+  std::vector<std::size_t> thread_written_;  // contacts each thread's particle range found
   // Verlet list of the detection (neighbours.cpp): a cache, not state (never saved; whether it can
   // be used depends only on what it was built from, so a restarted run detects what the
   // uninterrupted one does). Per particle (CSR), the low 32 bits of the contact keys of the

@@ -15,9 +15,10 @@
 //   Resting contacts (SolverParameters::allowed_overlap, default): an overlap below the allowed one is
 //   not corrected, the gap g above is replaced by a target gap (0 for such a contact: u+_n >= 0) and
 //   the test reads the target's error; the interpenetration test is kept (see solve_contacts).
-//   Optional accelerations of the NLGS (SolverParameters): over-relaxed normal updates, and
-//   Anderson mixing of the sweeps (Walker & Ni 2011), phases of a whole-network accelerated
-//   projected gradient (network_solver.hpp); all end on a plain, checked sweep. Open
+//   Accelerations of the NLGS (SolverParameters), all optional: over-relaxed normal updates
+//   (contact.relaxation; plain sweeps in a sub-step that starts at rest), Anderson mixing of the sweeps (Walker & Ni
+//   2011), phases of a whole-network accelerated projected gradient (network_solver.hpp); all end
+//   on a plain, checked sweep. Open
 //   contacts that provably stay open are not updated (exact; see solve_contacts).
 // Outer step dt: n = max(n_min, ceil(8 v_max dt / r_min)) sub-steps, v_max = max |v| + |w| extent +
 // |g| dt, plus the speed of the walls that can reach a grain within dt (reachable_boundary_speed).
@@ -247,9 +248,9 @@ bool GrainSystem<dim>::substep(double h, StepReport& report, double& residual) {
   update_world_inertia();
   const double tol = parameters.tolerance_absolute > 0 ? parameters.tolerance_absolute
                                                         : parameters.tolerance_relative * min_radius();
-  // at rest: every body slower than rest_speed tol / h at the start of the sub-step (the accuracy
-  // asked of resting contacts, solve_contacts)
-  at_rest_ = parameters.allowed_overlap > 0.0 && max_grain_speed() < parameters.rest_speed * tol / h;
+  // at rest: every body slower than rest_speed tol / h at the start of the sub-step (then resting
+  // contacts are asked rest_tolerance, and the sweeps are not over-relaxed; solve_contacts)
+  at_rest_ = max_grain_speed() < parameters.rest_speed * tol / h;
   compute_free_velocity(h);
   detect_contacts(alert_distance());
   setup_contacts(h, tol);
@@ -282,40 +283,92 @@ void GrainSystem<dim>::compute_free_velocity(double h) {
 template <int dim>
 void GrainSystem<dim>::detect_contacts(double alert) {
   const int np = static_cast<int>(particles.size());
-  contacts_.clear();
   particle_x_.resize(np);
 #pragma omp parallel for schedule(static) if (np > parallel_threshold)
   for (int p = 0; p < np; ++p) particle_x_[p] = particle_position(p);
-  if (np == 0) return;
+  if (np == 0) {
+    contacts_.clear();
+    return;
+  }
 
   // Broad phase: the Verlet list (neighbours.cpp), rebuilt only when it may miss a pair; the narrow
   // phase below then keeps exactly the listed pairs with gap below the alert distance.
   const double skin = parameters.verlet_skin_relative * min_radius();
   if (neighbours_stale(alert, skin)) build_neighbours(alert, skin);
 
-  // Narrow phase per particle range.
+  // Narrow phase, written in place: a particle's contacts are among its listed pairs, so a range of
+  // particles writes its contacts from the slot of its first listed pair on (never past the next
+  // range's), and the ranges are then moved down into one list, in range order. No staging, no
+  // reallocation once the arrays have grown. One range (serial) writes over the last sub-step's
+  // contacts and grows the arrays only past their end (growing them to the listed pairs up front
+  // would initialise the difference every sub-step).
+  ContactSet<dim>& cs = contacts_;
   const int nthreads = np > parallel_threshold ? n_threads() : 1;
-  thread_contacts_.resize(nthreads);
+  if (nthreads > 1) cs.resize(neighbour_key_.size());
   thread_candidates_.resize(nthreads);
-  auto narrow = [&](int i, std::vector<ContactCandidate<dim>>& cand) {
-    cand.clear();
+  thread_written_.resize(nthreads);
+
+  auto write = [&](std::size_t c, int i, const Vec& xa, const ContactCandidate<dim>& k) {
+    cs.key[c] = k.key;
+    cs.particle[c] = i;
+    cs.other[c] = k.other;
+    cs.kind[c] = k.kind;
+    cs.body_a[c] = particles.body[i];
+    cs.body_b[c] = -1;
+    cs.tag[c] = k.tag;
+    cs.gap[c] = k.gap;
+    cs.frame[c] = make_frame(k.normal);
+    cs.ra[c] = k.point - xa;
+    cs.rb[c] = Vec::Zero();
+    cs.point[c] = k.point;
+    cs.wall_velocity[c] = boundaries.velocity_at(k.tag, k.point);
+  };
+
+  // Particle i's contacts from slot c on; returns the slot after its last.
+  auto narrow = [&](int i, std::size_t c, std::vector<ContactCandidate<dim>>& cand) -> std::size_t {
     const Vec xi = particle_x_[i];
     const double ri = particles.radius[i];
-    for (int m = neighbour_start_[i]; m < neighbour_start_[i + 1]; ++m) {
+    const int ba = particles.body[i];
+    const Vec xa = bodies.x[ba];
+    int m = neighbour_start_[i];
+    const int end = neighbour_start_[i + 1];
+    // The list is sorted by key: its particles (kind 0) first, each of another body and j > i.
+    for (; m < end; ++m) {
+      const std::uint32_t listed = neighbour_key_[m];
+      if ((listed >> 30) != static_cast<std::uint32_t>(ContactKind::particle)) break;
+      const int j = static_cast<int>(listed);
+      const Vec d = xi - particle_x_[j];
+      const double rj = particles.radius[j];
+      const double reach_ij = ri + rj + alert;
+      const double d2 = d.squaredNorm();
+      if (d2 >= reach_ij * reach_ij || d2 == 0.0) continue;
+      const double dist = std::sqrt(d2);
+      const Vec n = d / dist;
+      const Vec point = xi - n * ri;
+      const int bb = particles.body[j];
+      cs.key[c] = contact_key(i, ContactKind::particle, j);
+      cs.particle[c] = i;
+      cs.other[c] = j;
+      cs.kind[c] = ContactKind::particle;
+      cs.body_a[c] = ba;
+      cs.body_b[c] = bb;
+      cs.tag[c] = -1;
+      cs.gap[c] = dist - ri - rj;
+      cs.frame[c] = make_frame(n);
+      cs.ra[c] = point - xa;
+      cs.rb[c] = particle_x_[j] + n * rj - bodies.x[bb];
+      cs.point[c] = point;
+      cs.wall_velocity[c] = Vec::Zero();
+      ++c;
+    }
+    if (m == end) return c;
+    // Boundary elements, through candidates: some are dropped once all are known (below).
+    cand.clear();
+    for (; m < end; ++m) {
       const std::uint32_t listed = neighbour_key_[m];
       const auto kind = static_cast<ContactKind>(listed >> 30);
       const int o = static_cast<int>(listed & ((1u << 30) - 1));
-      if (kind == ContactKind::particle) {
-        const int j = o;  // of another body, j > i
-        const Vec d = xi - particle_x_[j];
-        const double reach_ij = ri + particles.radius[j] + alert;
-        const double d2 = d.squaredNorm();
-        if (d2 >= reach_ij * reach_ij || d2 == 0.0) continue;
-        const double dist = std::sqrt(d2);
-        const Vec n = d / dist;
-        cand.push_back({contact_key(i, ContactKind::particle, j), j, ContactKind::particle, -1,
-                        dist - ri - particles.radius[j], n, xi - n * ri});
-      } else if (kind == ContactKind::segment) {
+      if (kind == ContactKind::segment) {
         const int e = o;
         const auto& s = boundaries.segments[e];
         const Vec a = boundaries.points[s[0]], ab = boundaries.points[s[1]] - a;
@@ -346,7 +399,7 @@ void GrainSystem<dim>::detect_contacts(double alert) {
           cand.push_back({contact_key(i, ContactKind::triangle, tr), tr, ContactKind::triangle,
                           boundaries.triangle_tag[tr], std::abs(s) - ri, s >= 0 ? nrm : Vec3(-nrm), p});
         }
-      } else {
+      } else if (kind == ContactKind::vertex) {
         const int v = o;
         const Vec d = xi - boundaries.points[v];
         const double dist = d.norm();
@@ -369,10 +422,8 @@ void GrainSystem<dim>::detect_contacts(double alert) {
       }
       return false;
     };
-    std::size_t kept = 0;
-    for (std::size_t m = 0; m < cand.size(); ++m) {
+    for (const auto& k : cand) {
       bool redundant = false;
-      const auto& k = cand[m];
       if (k.kind == ContactKind::vertex) {
         for (const auto& o : cand)
           if ((o.kind == ContactKind::segment || o.kind == ContactKind::triangle) && has_point(o, k.other)) redundant = true;
@@ -381,73 +432,38 @@ void GrainSystem<dim>::detect_contacts(double alert) {
         for (const auto& o : cand)
           if (o.kind == ContactKind::triangle && has_point(o, s[0]) && has_point(o, s[1])) redundant = true;
       }
-      if (!redundant) cand[kept++] = k;
+      if (!redundant) write(c++, i, xa, k);  // in key order: the list is sorted
     }
-    cand.resize(kept);  // in key order: the list is sorted, and filtering keeps the order
-  };
-
-  auto push = [&](ContactSet<dim>& cs, int i, const ContactCandidate<dim>& k) {
-    const int ba = particles.body[i];
-    cs.key.push_back(k.key);
-    cs.particle.push_back(i);
-    cs.other.push_back(k.other);
-    cs.kind.push_back(k.kind);
-    cs.body_a.push_back(ba);
-    cs.tag.push_back(k.tag);
-    cs.gap.push_back(k.gap);
-    cs.frame.push_back(make_frame(k.normal));
-    cs.ra.push_back(k.point - bodies.x[ba]);
-    cs.point.push_back(k.point);
-    if (k.kind == ContactKind::particle) {
-      const int bb = particles.body[k.other];
-      cs.body_b.push_back(bb);
-      cs.rb.push_back(particle_x_[k.other] + k.normal * particles.radius[k.other] - bodies.x[bb]);
-      cs.wall_velocity.push_back(Vec::Zero());
-    } else {
-      cs.body_b.push_back(-1);
-      cs.rb.push_back(Vec::Zero());
-      cs.wall_velocity.push_back(boundaries.velocity_at(k.tag, k.point));
-    }
+    return c;
   };
 
   if (nthreads == 1) {
-    auto& cand = thread_candidates_[0];
+    std::size_t c = 0;
     for (int i = 0; i < np; ++i) {
-      narrow(i, cand);
-      for (const auto& k : cand) push(contacts_, i, k);
+      const std::size_t most = c + static_cast<std::size_t>(neighbour_start_[i + 1] - neighbour_start_[i]);
+      if (cs.size() < most) cs.resize(most);
+      c = narrow(i, c, thread_candidates_[0]);
     }
+    thread_written_[0] = c;
   } else {
 #pragma omp parallel num_threads(nthreads)
     {
       const int t = thread_id();
-      auto& cs = thread_contacts_[t];
-      auto& cand = thread_candidates_[t];
-      cs.clear();
       const int begin = static_cast<int>(static_cast<long>(np) * t / nthreads);
       const int end = static_cast<int>(static_cast<long>(np) * (t + 1) / nthreads);
-      for (int i = begin; i < end; ++i) {
-        narrow(i, cand);
-        for (const auto& k : cand) push(cs, i, k);
-      }
-    }
-    for (int t = 0; t < nthreads; ++t) {
-      const auto& cs = thread_contacts_[t];
-      auto append = [](auto& dst, const auto& src) { dst.insert(dst.end(), src.begin(), src.end()); };
-      append(contacts_.key, cs.key);
-      append(contacts_.particle, cs.particle);
-      append(contacts_.other, cs.other);
-      append(contacts_.kind, cs.kind);
-      append(contacts_.body_a, cs.body_a);
-      append(contacts_.body_b, cs.body_b);
-      append(contacts_.tag, cs.tag);
-      append(contacts_.gap, cs.gap);
-      append(contacts_.frame, cs.frame);
-      append(contacts_.ra, cs.ra);
-      append(contacts_.rb, cs.rb);
-      append(contacts_.point, cs.point);
-      append(contacts_.wall_velocity, cs.wall_velocity);
+      const std::size_t first = static_cast<std::size_t>(neighbour_start_[begin]);
+      std::size_t c = first;
+      for (int i = begin; i < end; ++i) c = narrow(i, c, thread_candidates_[t]);
+      thread_written_[t] = c - first;
     }
   }
+  std::size_t n_contacts = 0;
+  for (int t = 0; t < nthreads; ++t) {
+    const int begin = static_cast<int>(static_cast<long>(np) * t / nthreads);
+    cs.move_down(n_contacts, static_cast<std::size_t>(neighbour_start_[begin]), thread_written_[t]);
+    n_contacts += thread_written_[t];
+  }
+  cs.resize(n_contacts);
 }
 
 template <int dim>
@@ -457,59 +473,140 @@ void GrainSystem<dim>::setup_contacts(double h, double tolerance) {
   contacts_.resize_solver_data();
   const long nc = static_cast<long>(contacts_.size());
   const std::size_t n_cached = cache_key_.size();
+  // Per body, the scalar of a world inverse inertia s I (a sphere, a disk, a fixed body: 0), NaN
+  // otherwise. (s I) x equals s x but for the sign of a zero component, so the Delassus blocks and
+  // the warm start are those of the full product bit for bit (but for the sign of an entry that is
+  // exactly zero), at a third of its multiplications.
+  const std::size_t nb = bodies.size();
+  scalar_inverse_inertia_.resize(nb);
+  for (std::size_t b = 0; b < nb; ++b) {
+    const WorldInertia& m = world_inverse_inertia_[b];
+    bool scalar = true;
+    for (int r = 0; r < m.rows(); ++r)
+      for (int k = 0; k < m.cols(); ++k) scalar = scalar && m(r, k) == (r == k ? m(0, 0) : 0.0);
+    scalar_inverse_inertia_[b] = scalar ? m(0, 0) : std::numeric_limits<double>::quiet_NaN();
+  }
+  const double* const s_ii = scalar_inverse_inertia_.data();
+  // du = M^-1 H^T e of body b at lever arm r: the velocity change of the contact point per unit
+  // impulse e
+  auto response = [&](int b, const Vec& r, const Vec& e) -> Vec {
+    const Spin torque = D::cross_to_spin(r, e);
+    if (!std::isnan(s_ii[b])) return effective_inverse_mass_[b] * e + D::spin_cross(s_ii[b] * torque, r);
+    return effective_inverse_mass_[b] * e + D::spin_cross(world_inverse_inertia_[b] * torque, r);
+  };
+  // The Delassus block W = H M^-1 H^T of contact c, column by column.
+  auto delassus = [&](long c, typename CS::Frame& w) {
+    const int a = contacts_.body_a[c], b = contacts_.body_b[c];
+    const typename CS::Frame& f = contacts_.frame[c];
+    for (int l = 0; l < dim; ++l) {
+      const Vec e = f.col(l);
+      Vec du = response(a, contacts_.ra[c], e);
+      if (b >= 0) du += response(b, contacts_.rb[c], e);
+      w.col(l) = f.transpose() * du;
+    }
+  };
+  // The same for two contacts between particles with scalar inverse inertias, one in each lane of a
+  // pair of doubles: the same operations in the same order as above (Eigen's cross product, and its
+  // f^T du summed left to right), so bit for bit the same blocks, two at a time (the
+  // arithmetic of both lanes for the price of one; row 0 of columns 1, 2 is not used, not computed).
+  // "Left to right" is Eigen's order on this project's build (x86-64, SSE2 vectorised reductions, no
+  // fused multiply-add: the default flags). With EIGEN_DONT_VECTORIZE, -march=native (FMA) or on
+  // aarch64 (GCC contracts a * b + c there) the two may differ by rounding; ContactSetUpTest's
+  // tolerance-0 comparison then says so.
+  auto simple = [&](long c) {
+    if constexpr (dim == 3) {
+      const int b = contacts_.body_b[c];
+      return b >= 0 && !std::isnan(s_ii[contacts_.body_a[c]]) && !std::isnan(s_ii[b]);
+    }
+    return false;
+  };
+  auto delassus_pair = [&](long c, typename CS::Frame& w0, typename CS::Frame& w1) {
+    if constexpr (dim == 3) {
+      using V2 = double __attribute__((vector_size(16)));
+      struct V3 {
+        V2 x, y, z;
+      };
+      auto pack = [](const Vec& p, const Vec& q) { return V3{V2{p[0], q[0]}, V2{p[1], q[1]}, V2{p[2], q[2]}}; };
+      auto cross = [](const V3& p, const V3& q) {
+        return V3{p.y * q.z - p.z * q.y, p.z * q.x - p.x * q.z, p.x * q.y - p.y * q.x};
+      };
+      auto response2 = [&](V2 im, V2 s, const V3& r, const V3& e) {
+        const V3 t = cross(r, e);
+        const V3 x = cross(V3{s * t.x, s * t.y, s * t.z}, r);
+        return V3{im * e.x + x.x, im * e.y + x.y, im * e.z + x.z};
+      };
+      const long d = c + 1;
+      const int a0 = contacts_.body_a[c], b0 = contacts_.body_b[c], a1 = contacts_.body_a[d], b1 = contacts_.body_b[d];
+      const V2 ima{effective_inverse_mass_[a0], effective_inverse_mass_[a1]};
+      const V2 imb{effective_inverse_mass_[b0], effective_inverse_mass_[b1]};
+      const V2 sa{s_ii[a0], s_ii[a1]}, sb{s_ii[b0], s_ii[b1]};
+      const V3 ra = pack(contacts_.ra[c], contacts_.ra[d]), rb = pack(contacts_.rb[c], contacts_.rb[d]);
+      const typename CS::Frame& f0 = contacts_.frame[c];
+      const typename CS::Frame& f1 = contacts_.frame[d];
+      const V3 col[3] = {pack(f0.col(0), f1.col(0)), pack(f0.col(1), f1.col(1)), pack(f0.col(2), f1.col(2))};
+      for (int l = 0; l < 3; ++l) {
+        const V3 ua = response2(ima, sa, ra, col[l]), ub = response2(imb, sb, rb, col[l]);
+        const V3 du{ua.x + ub.x, ua.y + ub.y, ua.z + ub.z};
+        for (int i = l == 0 ? 0 : 1; i < 3; ++i) {
+          const V2 wil = (col[i].x * du.x + col[i].y * du.y) + col[i].z * du.z;
+          w0(i, l) = wil[0];
+          w1(i, l) = wil[1];
+        }
+      }
+    }
+  };
 #pragma omp parallel if (nc > parallel_threshold)
   {
     // Both key lists are sorted: each thread finds its first contact's cached reaction by bisection
     // and then walks forward (most contacts persist, so the walk is a step or two per contact).
     std::size_t cached = n_cached;  // first cached key >= the contact's (n_cached: none found yet)
+    // contacts in pairs (2k, 2k + 1), for the two-lane Delassus blocks
 #pragma omp for schedule(static)
-    for (long c = 0; c < nc; ++c) {
-      const int a = contacts_.body_a[c], b = contacts_.body_b[c];
-      const int ma = particles.material[contacts_.particle[c]];
-      const int mb = b >= 0 ? particles.material[contacts_.other[c]] : boundaries.tag_material[contacts_.tag[c]];
-      contacts_.mu[c] = (mb < n_materials_) ? friction(ma, mb) : 0.0;
-      const typename CS::Frame& f = contacts_.frame[c];
-      typename CS::Frame w = CS::Frame::Zero();
-      for (int l = 0; l < dim; ++l) {
-        const Vec e = f.col(l);
-        Vec du = effective_inverse_mass_[a] * e +
-                 D::spin_cross(world_inverse_inertia_[a] * D::cross_to_spin(contacts_.ra[c], e), contacts_.ra[c]);
-        if (b >= 0)
-          du += effective_inverse_mass_[b] * e +
-                D::spin_cross(world_inverse_inertia_[b] * D::cross_to_spin(contacts_.rb[c], e), contacts_.rb[c]);
-        w.col(l) = f.transpose() * du;
+    for (long k = 0; k < (nc + 1) / 2; ++k) {
+      typename CS::Frame w_pair[2];
+      const long c0 = 2 * k, c1 = std::min(c0 + 2, nc);
+      const bool paired = c0 + 1 < nc && simple(c0) && simple(c0 + 1);
+      if (paired) delassus_pair(c0, w_pair[0], w_pair[1]);
+      for (long c = c0; c < c1; ++c) {
+        const int b = contacts_.body_b[c];
+        const int ma = particles.material[contacts_.particle[c]];
+        const int mb = b >= 0 ? particles.material[contacts_.other[c]] : boundaries.tag_material[contacts_.tag[c]];
+        contacts_.mu[c] = (mb < n_materials_) ? friction(ma, mb) : 0.0;
+        const typename CS::Frame& f = contacts_.frame[c];
+        typename CS::Frame& w = w_pair[c - c0];
+        if (!paired) delassus(c, w);
+        contacts_.w_nn[c] = w(0, 0);
+        contacts_.w_tn[c] = w.template block<dim - 1, 1>(1, 0);
+        const typename CS::TangentMat wtt = w.template block<dim - 1, dim - 1>(1, 1);
+        contacts_.w_tt_inverse[c] =
+            wtt.determinant() > 0 ? typename CS::TangentMat(wtt.inverse()) : CS::TangentMat::Zero();
+        // warm start from the last sub-step's reaction, projected on the cone
+        typename CS::Local p = CS::Local::Zero();
+        const std::uint64_t key = contacts_.key[c];
+        if (cached == n_cached || (cached > 0 && cache_key_[cached - 1] >= key)) {
+          const auto first = std::lower_bound(cache_key_.begin(), cache_key_.end(), key);
+          cached = static_cast<std::size_t>(first - cache_key_.begin());
+        }
+        while (cached < n_cached && cache_key_[cached] < key) ++cached;
+        if (cached < n_cached && cache_key_[cached] == key) {
+          p = f.transpose() * (h * cache_force_[cached]);
+          p[0] = std::max(p[0], 0.0);
+          typename CS::TangentVec pt = p.template tail<dim - 1>();
+          const double limit = contacts_.mu[c] * p[0], norm = pt.norm();
+          if (norm > limit) p.template tail<dim - 1>() = pt * (norm > 0 ? limit / norm : 0.0);
+        }
+        contacts_.impulse[c] = p;
+        // the target gap of the law (resting contacts, solve_contacts)
+        const double g = contacts_.gap[c];
+        double g_target = g;
+        if (slop > 0.0) {
+          if (g <= -slop)
+            g_target = g + slop;
+          else if (g <= 0.0)
+            g_target = 0.0;
+        }
+        contacts_.target_gap[c] = g_target;
       }
-      contacts_.w_nn[c] = w(0, 0);
-      contacts_.w_tn[c] = w.template block<dim - 1, 1>(1, 0);
-      const typename CS::TangentMat wtt = w.template block<dim - 1, dim - 1>(1, 1);
-      contacts_.w_tt_inverse[c] = wtt.determinant() > 0 ? typename CS::TangentMat(wtt.inverse())
-                                                         : CS::TangentMat::Zero();
-      // warm start from the last sub-step's reaction, projected on the cone
-      typename CS::Local p = CS::Local::Zero();
-      const std::uint64_t key = contacts_.key[c];
-      if (cached == n_cached || (cached > 0 && cache_key_[cached - 1] >= key)) {
-        const auto first = std::lower_bound(cache_key_.begin(), cache_key_.end(), key);
-        cached = static_cast<std::size_t>(first - cache_key_.begin());
-      }
-      while (cached < n_cached && cache_key_[cached] < key) ++cached;
-      if (cached < n_cached && cache_key_[cached] == key) {
-        p = f.transpose() * (h * cache_force_[cached]);
-        p[0] = std::max(p[0], 0.0);
-        typename CS::TangentVec pt = p.template tail<dim - 1>();
-        const double limit = contacts_.mu[c] * p[0], norm = pt.norm();
-        if (norm > limit) p.template tail<dim - 1>() = pt * (norm > 0 ? limit / norm : 0.0);
-      }
-      contacts_.impulse[c] = p;
-      // the target gap of the law (resting contacts, solve_contacts)
-      const double g = contacts_.gap[c];
-      double g_target = g;
-      if (slop > 0.0) {
-        if (g <= -slop)
-          g_target = g + slop;
-        else if (g <= 0.0)
-          g_target = 0.0;
-      }
-      contacts_.target_gap[c] = g_target;
     }
   }
   if (parameters.anderson_depth > 0) {  // v*, w*: the mixing rebuilds the velocities from them
@@ -517,17 +614,29 @@ void GrainSystem<dim>::setup_contacts(double h, double tolerance) {
     free_omega_ = bodies.omega;
   }
   // apply the warm-start impulses (serial: bodies are shared between contacts)
+  auto apply = [&](int b, const Vec& r, const Vec& pw, double sign) {
+    const Spin torque = D::cross_to_spin(r, pw);
+    if (sign > 0) {
+      bodies.v[b] += effective_inverse_mass_[b] * pw;
+      if (!std::isnan(s_ii[b]))
+        bodies.omega[b] += s_ii[b] * torque;
+      else
+        bodies.omega[b] += world_inverse_inertia_[b] * torque;
+    } else {
+      bodies.v[b] -= effective_inverse_mass_[b] * pw;
+      if (!std::isnan(s_ii[b]))
+        bodies.omega[b] -= s_ii[b] * torque;
+      else
+        bodies.omega[b] -= world_inverse_inertia_[b] * torque;
+    }
+  };
   for (long c = 0; c < nc; ++c) {
     const typename CS::Local& p = contacts_.impulse[c];
     if (p[0] == 0.0) continue;
     const Vec pw = contacts_.frame[c] * p;
     const int a = contacts_.body_a[c], b = contacts_.body_b[c];
-    bodies.v[a] += effective_inverse_mass_[a] * pw;
-    bodies.omega[a] += world_inverse_inertia_[a] * D::cross_to_spin(contacts_.ra[c], pw);
-    if (b >= 0) {
-      bodies.v[b] -= effective_inverse_mass_[b] * pw;
-      bodies.omega[b] -= world_inverse_inertia_[b] * D::cross_to_spin(contacts_.rb[c], pw);
-    }
+    apply(a, contacts_.ra[c], pw, 1.0);
+    if (b >= 0) apply(b, contacts_.rb[c], pw, -1.0);
   }
 }
 
@@ -557,8 +666,12 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
   // update (projected SOR) until the tolerance is met or half the budget is spent, then plain
   // sweeps again until a plain sweep meets it: the check reads each contact before its update, and
   // an over-relaxed last update would leave the state up to (relaxation - 1) corrections off.
+  // Not in a sub-step that starts at rest (every body slower than rest_speed tol / h): there the
+  // plain sweeps bring a resting pile to exact rest (u = 0, one sweep per sub-step), while an
+  // over-relaxed solve stops on another state within the tolerance, with velocities up to tol / h,
+  // that the next sub-steps re-solve (a resting 5-grain stack kept 2-15e-6 m/s against 1e-6).
   double relax = 1.0;
-  bool relaxed_phase_done = parameters.relaxation == 1.0;
+  bool relaxed_phase_done = parameters.relaxation == 1.0 || at_rest_;
   // Anderson mixing, in the equivalent constrained form (Pulay's DIIS): with the last m + 1 sweep
   // outputs g_i = G(x_i) and residuals f_i = g_i - x_i, x <- sum alpha_i g_i where alpha minimises
   // |sum alpha_i f_i| subject to sum alpha_i = 1. The impulses are one vector (the Local blocks are
@@ -706,7 +819,7 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
   // A contact whose update leaves p_n = 0 had g_t + h u_n >= h W_nn p_n >= 0 before it, so it does not
   // violate its target and only the interpenetration test reads it.
   const double slop = parameters.allowed_overlap * tolerance;
-  const double rest_scale = at_rest_ ? 1.0 / parameters.rest_tolerance : 1.0;
+  const double rest_scale = at_rest_ && slop > 0.0 ? 1.0 / parameters.rest_tolerance : 1.0;
   double max_rest = 0.0, max_rest_gap = 0.0;  // the resting test (scaled to the tolerance), and h |u_n|
   auto l1 = [](const auto& x) { return x.cwiseAbs().sum(); };
   auto update = [&](int c, bool is_mixing, bool skipping) {
@@ -830,7 +943,8 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
         // at rest half the resting contacts' tolerance (for all contacts: stricter, never looser; half,
         // as it reads its residual at the extrapolated point and the NLGS contact by contact)
         contacts_.gap.swap(contacts_.target_gap);
-        const double network_tolerance = at_rest_ ? 0.5 * tolerance * parameters.rest_tolerance : tolerance;
+        const double network_tolerance =
+            at_rest_ && slop > 0.0 ? 0.5 * tolerance * parameters.rest_tolerance : tolerance;
         const NetworkResult r = accelerate_network(contacts_, v, omega, im, ii, skip_open ? lever : nullptr, nb, h,
                                                    network_tolerance, strict, network_budget, network_);
         contacts_.gap.swap(contacts_.target_gap);
