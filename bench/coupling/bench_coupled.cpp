@@ -3,7 +3,8 @@
 // (h = 3.5 d), from a square/cubic lattice at solid fraction 0.3 in the lower 70% of the box.
 // Grains: d = 0.2 mm glass (2500 kg/m^3), frictionless, NSCD with the automatic sub-steps; fluid:
 // 1000 kg/m^3, 1e-3 Pa s, walls, P1-P1 with the default direct solver; Di Felice drag, PCM porosity,
-// staggered scheme (or GRAINFLOW_SCHEME=pc); dt = 2 ms. One coupled step = porosity, drag, fluid
+// staggered scheme (or GRAINFLOW_SCHEME=pc; GRAINFLOW_EXACT_MOMENTUM=1 for CoupledParameters::exact_momentum);
+// dt = 2 ms. One coupled step = porosity, drag, fluid
 // solve, forces, grain sub-steps. Timed: CPU time (user + sys, getrusage) of `steps` steps after 6
 // warm-up steps; run with OMP_NUM_THREADS=1 for per-core figures.
 // Usage: bench_coupled [n_grains=10000] [dim=2] [steps=10]; GRAINFLOW_TRACE=1 prints each step's
@@ -31,6 +32,12 @@ double cpu_seconds() {
   getrusage(RUSAGE_SELF, &u);
   return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
          1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+double system_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_stime.tv_sec) + 1e-6 * static_cast<double>(u.ru_stime.tv_usec);
 }
 
 template <int dim>
@@ -76,6 +83,7 @@ int run(int n_target, int steps) {
   cp.compute_divergence = false;
   if (const char* s = std::getenv("GRAINFLOW_SCHEME"); s && std::strcmp(s, "pc") == 0)
     cp.scheme = CouplingScheme::predictor_corrector;
+  cp.exact_momentum = std::getenv("GRAINFLOW_EXACT_MOMENTUM") != nullptr;
   CoupledStepper<dim> stepper(grains, fluid, m, cp);
   const double dt = 2e-3;
   // Warm-up: the fluid's symbolic factorisation, and the start-up transient (the first steps' pressure
@@ -91,19 +99,22 @@ int run(int n_target, int steps) {
                  r.grains.n_substeps, v_max, r.max_implicit_factor, r.max_solid_fraction);
   };
   for (int s = 0; s < warm_up; ++s) print_trace(s, stepper.step(dt));
-  const double cpu0 = cpu_seconds();
+  const double cpu0 = cpu_seconds(), system0 = system_seconds();
   const auto wall0 = std::chrono::steady_clock::now();
-  double fluid_wall = 0.0;
+  double fluid_wall = 0.0, grain_cpu = 0.0, coupling_cpu = 0.0;
   long substeps = 0, contacts = 0;
   for (int s = 0; s < steps; ++s) {
     const auto r = stepper.step(dt);
     print_trace(s + warm_up, r);
     fluid_wall += r.fluid.assembly_seconds + r.fluid.solve_seconds;
     substeps += r.grains.n_substeps + r.grains_predictor.n_substeps;
+    grain_cpu += r.grain_seconds;
+    coupling_cpu += r.coupling_seconds;
     contacts += r.grains.n_contacts;
   }
   const double cpu = cpu_seconds() - cpu0;
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  const double system = system_seconds() - system0;
   std::printf(
       "coupled %dD: %d grains, %d nodes, %d elements, %s, %d steps of %.0e s: CPU %.3f s/step, wall %.3f s/step "
       "(fluid assembly+solve %.0f%% of wall), %.1f grain sub-steps/step, %.0f contacts; "
@@ -113,6 +124,13 @@ int run(int n_target, int steps) {
       wall / steps, 100.0 * fluid_wall / wall, static_cast<double>(substeps) / steps,
       static_cast<double>(contacts) / steps, n * static_cast<double>(steps) / cpu,
       n * static_cast<double>(substeps) / cpu);
+  // The split of the CPU time: the grains' sub-steps, the stepper's own work (porosity, drag, forces),
+  // the rest (the fluid step); and the system time's share of it.
+  std::printf(
+      "  CPU split: grains %.1f%%, coupling (porosity, drag, forces) %.1f%% (%.2f ms/step), fluid %.1f%%; "
+      "system time %.1f%% of the CPU\n",
+      100.0 * grain_cpu / cpu, 100.0 * coupling_cpu / cpu, 1e3 * coupling_cpu / steps,
+      100.0 * (cpu - grain_cpu - coupling_cpu) / cpu, 100.0 * system / cpu);
   return 0;
 }
 

@@ -10,7 +10,8 @@ target_link_libraries(resolved_3d_long_tests PRIVATE grainflow::coupling GTest::
 gtest_discover_tests(resolved_3d_long_tests WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS long TIMEOUT 600 ENVIRONMENT "GRAINFLOW_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 # One model over d/h from 0.23 to 5.3: a fixed sphere in a triply periodic cube (test_semiresolved.cpp,
-# about 6 s of CPU with the shell-sampled law's sweep; the DISABLED default-model sweep about 10 s).
+# 11 tests, about 100 s of CPU in all on a loaded machine, 2026-12-13 evening; the DISABLED default-model
+# sweep about 10 s).
 gf_add_test(semiresolved_tests SOURCES test_semiresolved.cpp LIBS grainflow::coupling)
 # A packed bed at rest in a liquid carries hydrostatic pore pressure (test_hydrostatic.cpp, about 4.5 s of
 # CPU per test, mostly the dry pour each process repeats).

@@ -28,6 +28,7 @@
 #include <cstdio>
 #include <numbers>
 
+#include "grainflow/core/error.hpp"
 #include "grainflow/coupling/coupled_stepper.hpp"
 #include "grainflow/mesh/mesh.hpp"
 
@@ -279,4 +280,239 @@ TEST(Momentum, SolvedFluidMomentumChangeIsTheGrainsDragPeriodic2D) {
       "[momentum periodic 2D] solved fluid momentum rate vs drag_source: %.2e, vs -grain drag: %.2e (of the "
       "drag); solved / -grain drag in [%.6f, %.6f]; pressure term up to %.2e of the drag\n",
       worst_source, worst_grain, smallest_ratio, largest_ratio, largest_pressure);
+}
+
+// Exact momentum per step (CoupledParameters::exact_momentum; docs/coupling.md "How momentum is
+// exchanged"): fluid + grains in a fully periodic box (Stokes, backward Euler, no gravity or body force:
+// nothing outside acts on them), four free unresolved grains (PCM, d = h/5, a = beta dt / m = 47: stiff)
+// thrown in different directions, two of them touching and thrown at each other (a contact in the first
+// step), eight or nine sub-steps per coupled step (at least four asked). Per step, with the fluid's
+// discrete momentum change int rho eps_h (u^{n+1} - u^n) (the row sums of its mass matrix, as in the
+// test above) and the grains' sum m (v^{n+1} - v^n):
+//   dP_fluid + dP_grains = 0
+// to 1e-10 of the grains' initial momentum (the identity is algebraic; measured 1e-15): the drag's
+// backward-Euler impulse is handed to the fluid, and the grains' pressure force is the adjoint of the
+// fluid's pressure rows (which sum to int p_h grad eps_h), so that the pressure part
+// dt (int p_h grad eps_h + sum_g F_p,g) vanishes too (checked separately, same tolerance).
+// Without exact_momentum the balance misses by sum_g dt beta_g (v^{n+1} - v^n), the grain side's
+// backward Euler, plus the pressure part of -V_g grad p at the centres: checked to fail by more than 10%
+// of the initial momentum in the first step.
+namespace {
+
+template <int dim>
+Vec<dim> fluid_momentum_change(const mesh::Mesh<dim>& m, double rho, const std::vector<double>& eps,
+                               const std::vector<double>& u, const std::vector<double>& u_old) {
+  Vec<dim> change = Vec<dim>::Zero();
+  for (int e = 0; e < m.n_simplices(); ++e) {
+    const auto& sx = m.simplices()[static_cast<std::size_t>(e)];
+    double eps_sum = 0.0;
+    Vec<dim> du_sum = Vec<dim>::Zero(), diagonal = Vec<dim>::Zero();
+    for (int a = 0; a <= dim; ++a) {
+      const auto i = static_cast<std::size_t>(sx[static_cast<std::size_t>(a)]);
+      Vec<dim> du;
+      for (int k = 0; k < dim; ++k)
+        du[k] = u[dim * i + static_cast<std::size_t>(k)] - u_old[dim * i + static_cast<std::size_t>(k)];
+      eps_sum += eps[i];
+      du_sum += du;
+      diagonal += eps[i] * du;
+    }
+    change += rho * m.measure(e) * (eps_sum * du_sum + diagonal) / ((dim + 1) * (dim + 2));
+  }
+  return change;
+}
+
+// int p_h grad eps_h (element-wise exact: p_h linear, grad eps_h constant).
+template <int dim>
+Vec<dim> pressure_rows(const mesh::Mesh<dim>& m, const std::vector<double>& p, const std::vector<double>& eps) {
+  Vec<dim> sum = Vec<dim>::Zero();
+  for (int e = 0; e < m.n_simplices(); ++e) {
+    const auto& sx = m.simplices()[static_cast<std::size_t>(e)];
+    const auto n0 = static_cast<std::size_t>(sx[0]);
+    Eigen::Matrix<double, dim, dim> J;
+    Vec<dim> deps;
+    double p_mean = 0.0;
+    for (int a = 0; a <= dim; ++a) {
+      const auto i = static_cast<std::size_t>(sx[static_cast<std::size_t>(a)]);
+      p_mean += p[i] / (dim + 1);
+      if (a > 0) {
+        J.col(a - 1) = m.nodes()[i] - m.nodes()[n0];
+        deps[a - 1] = eps[i] - eps[n0];
+      }
+    }
+    sum += m.measure(e) * p_mean * J.transpose().inverse() * deps;
+  }
+  return sum;
+}
+
+struct PeriodicBalance {
+  double worst = 0.0, first_step = 0.0, largest_pressure = 0.0, max_factor = 0.0;
+  std::vector<double> speed, slip;  // |v| of the first grain and |u(x) - v| at it after each step
+};
+
+template <int dim>
+PeriodicBalance periodic_balance(bool exact, PorosityMethod porosity = PorosityMethod::centroid) {
+  const double box = 4.0, rho_f = 1.0, rho_p = 2.0, mu = 1.0, dt = 0.05, d = 0.1;
+  std::array<int, dim> cells;
+  cells.fill(8);
+  const auto m = mesh::structured_box<dim>(Vec<dim>::Zero(), Vec<dim>::Constant(box), cells);
+  fluid::Parameters<dim> fp;
+  fp.density = rho_f;
+  fp.viscosity = mu;
+  fp.stokes = true;
+  fluid::Solver<dim> fluid(m, fp);
+  const std::array<std::array<const char*, 2>, 3> pairs{{{"left", "right"}, {"bottom", "top"}, {"back", "front"}}};
+  for (int k = 0; k < dim; ++k) {
+    Vec<dim> offset = Vec<dim>::Zero();
+    offset[k] = box;
+    fluid.set_periodic(pairs[static_cast<std::size_t>(k)][0], pairs[static_cast<std::size_t>(k)][1], offset);
+  }
+
+  grains::GrainSystem<dim> grains;
+  grains.parameters.min_substeps = 4;  // the automatic rule gives 8-9 here
+  // Away from the periodic boundary (their node shares stay off the image nodes).
+  auto point = [](double x, double y, double z) {
+    Vec<dim> p;
+    p[0] = x;
+    p[1] = y;
+    if constexpr (dim == 3) p[2] = z;
+    return p;
+  };
+  grains.add_grain(point(1.6, 2.1, 2.2), 0.5 * d, rho_p, 0, point(1.0, 0.4, -0.3));
+  grains.add_grain(point(2.4, 1.7, 1.9), 0.5 * d, rho_p, 0, point(-0.5, 0.8, 0.6));
+  grains.add_grain(point(2.0, 2.6, 2.1), 0.5 * d, rho_p, 0, point(1.0, 0.0, 0.0));
+  grains.add_grain(point(2.0 + d, 2.6, 2.1), 0.5 * d, rho_p, 0, point(-1.0, 0.0, 0.0));
+  CoupledParameters cp;
+  cp.drag = DragLaw::schiller_naumann;
+  cp.porosity = porosity;
+  cp.exact_momentum = exact;
+  CoupledStepper<dim> stepper(grains, fluid, m, cp);
+
+  double initial = 0.0;
+  for (std::size_t b = 0; b < grains.n_bodies(); ++b)
+    initial += grains.mass(static_cast<int>(b)) * grains.bodies.v[b].norm();
+  PeriodicBalance result;
+  bool contact = false;
+  for (int s = 0; s < 6; ++s) {
+    const std::vector<double> u_old = fluid.velocity();
+    Vec<dim> p_old = Vec<dim>::Zero();
+    for (std::size_t b = 0; b < grains.n_bodies(); ++b) p_old += grains.mass(static_cast<int>(b)) * grains.bodies.v[b];
+    const auto r = stepper.step(dt);
+    EXPECT_EQ(r.n_outside_mesh, 0);
+    EXPECT_EQ(r.n_porosity_clamps, 0);
+    EXPECT_GE(r.grains.n_substeps, 4);
+    contact = contact || r.grains.n_contact_updates > 0;
+    result.max_factor = std::max(result.max_factor, r.max_implicit_factor);
+    Vec<dim> p_new = Vec<dim>::Zero(), pressure_force = Vec<dim>::Zero();
+    for (std::size_t b = 0; b < grains.n_bodies(); ++b) {
+      p_new += grains.mass(static_cast<int>(b)) * grains.bodies.v[b];
+      pressure_force += stepper.pressure_force()[b];
+    }
+    const Vec<dim> fluid_change = fluid_momentum_change<dim>(m, rho_f, fluid.porosity(), fluid.velocity(), u_old);
+    const Vec<dim> pressure = dt * (pressure_rows<dim>(m, fluid.pressure(), fluid.porosity()) + pressure_force);
+    const double error = (fluid_change + p_new - p_old).norm() / initial;
+    result.worst = std::max(result.worst, error);
+    if (s == 0) result.first_step = error;
+    result.largest_pressure = std::max(result.largest_pressure, pressure.norm() / initial);
+    result.speed.push_back(grains.bodies.v[0].norm());
+    Vec<dim> u0;
+    int hint = -1;
+    stepper.interpolate(fluid.velocity(), dim, grains.bodies.x[0], hint, u0.data());
+    result.slip.push_back((u0 - grains.bodies.v[0]).norm());
+  }
+  EXPECT_TRUE(contact) << "the touching pair must collide";
+  return result;
+}
+
+}  // namespace
+
+TEST(Momentum, FluidPlusGrainsConserveMomentumPerStepWithStiffDragAndSubSteps) {
+  const PeriodicBalance exact = periodic_balance<2>(true);
+  const PeriodicBalance lagged = periodic_balance<2>(false);
+  EXPECT_GT(exact.max_factor, 10.0);  // stiff: beta dt / m = 45
+  EXPECT_LT(exact.worst, 1e-10);
+  EXPECT_LT(exact.largest_pressure, 1e-10);
+  EXPECT_GT(lagged.first_step, 0.1);  // the balance detects the grain side's backward-Euler impulse
+  std::printf(
+      "[momentum periodic, fluid + grains] beta dt / m = %.1f; per-step imbalance / initial momentum: exact %.2e, "
+      "default %.2e (first step %.2e); pressure part up to %.2e (exact), %.2e (default)\n",
+      exact.max_factor, exact.worst, lagged.worst, lagged.first_step, exact.largest_pressure, lagged.largest_pressure);
+  std::printf("  |v| of grain 0 per step, exact:  ");
+  for (double v : exact.speed) std::printf(" %.3e", v);
+  std::printf("\n  |v| of grain 0 per step, default:");
+  for (double v : lagged.speed) std::printf(" %.3e", v);
+  std::printf("\n  its slip |u - v|, exact:          ");
+  for (double v : exact.slip) std::printf(" %.3e", v);
+  std::printf("\n  its slip |u - v|, default:        ");
+  for (double v : lagged.slip) std::printf(" %.3e", v);
+  std::printf("\n");
+}
+
+// The same with the exact overlap shares (OCM: the grains' node shares and the porosity are the overlap
+// integrals; the kick and the adjoint pressure force use them the same way), same tolerance.
+TEST(Momentum, FluidPlusGrainsConserveMomentumPerStepWithOverlapShares) {
+  const PeriodicBalance exact = periodic_balance<2>(true, PorosityMethod::overlap);
+  EXPECT_GT(exact.max_factor, 10.0);
+  EXPECT_LT(exact.worst, 1e-10);
+  EXPECT_LT(exact.largest_pressure, 1e-10);
+  std::printf(
+      "[momentum periodic, fluid + grains, ocm] per-step imbalance / initial momentum %.2e, pressure part %.2e\n",
+      exact.worst, exact.largest_pressure);
+}
+
+// The same in 3D (a triply periodic cube of 8^3 cells; the fluid's mass weights with the 3D P1 products).
+TEST(Momentum, FluidPlusGrainsConserveMomentumPerStepWithStiffDragAndSubSteps3D) {
+  const PeriodicBalance exact = periodic_balance<3>(true);
+  const PeriodicBalance lagged = periodic_balance<3>(false);
+  EXPECT_GT(exact.max_factor, 10.0);
+  EXPECT_LT(exact.worst, 1e-10);
+  EXPECT_LT(exact.largest_pressure, 1e-10);
+  EXPECT_GT(lagged.first_step, 0.1);
+  std::printf(
+      "[momentum periodic 3D, fluid + grains] beta dt / m = %.1f; per-step imbalance / initial momentum: exact %.2e, "
+      "default %.2e; pressure part %.2e (exact), %.2e (default)\n",
+      exact.max_factor, exact.worst, lagged.worst, exact.largest_pressure, lagged.largest_pressure);
+}
+
+// The exact exchange is written for the staggered scheme: with the predictor-corrector the stepper
+// refuses it with an error naming the parameter.
+TEST(Momentum, ExactMomentumRefusesThePredictorCorrector) {
+  constexpr int dim = 2;
+  const auto m = mesh::structured_box<dim>(Vec<dim>::Zero(), Vec<dim>::Constant(1.0), {4, 4});
+  fluid::Solver<dim> fluid(m, fluid::Parameters<dim>{});
+  grains::GrainSystem<dim> grains;
+  CoupledParameters cp;
+  cp.exact_momentum = true;
+  cp.scheme = CouplingScheme::predictor_corrector;
+  try {
+    CoupledStepper<dim> stepper(grains, fluid, m, cp);
+    FAIL() << "accepted exact_momentum with the predictor-corrector";
+  } catch (const Error& e) {
+    EXPECT_NE(e.where().find("exact_momentum"), std::string::npos) << e.what();
+  }
+}
+
+// Nor the cases where its kick is not the missing momentum: explicit grain drag, a steady fluid, BDF2.
+TEST(Momentum, ExactMomentumRefusesExplicitDragSteadyFluidAndBdf2) {
+  constexpr int dim = 2;
+  const auto m = mesh::structured_box<dim>(Vec<dim>::Zero(), Vec<dim>::Constant(1.0), {4, 4});
+  grains::GrainSystem<dim> grains;
+  auto refused = [&](const fluid::Parameters<dim>& fp, bool implicit_grain_drag) {
+    fluid::Solver<dim> fluid(m, fp);
+    CoupledParameters cp;
+    cp.exact_momentum = true;
+    cp.implicit_grain_drag = implicit_grain_drag;
+    try {
+      CoupledStepper<dim> stepper(grains, fluid, m, cp);
+    } catch (const Error& e) {
+      return e.where().find("exact_momentum") != std::string::npos;
+    }
+    return false;
+  };
+  fluid::Parameters<dim> transient, steady, bdf2;
+  steady.steady = true;
+  bdf2.time_scheme = fluid::TimeScheme::bdf2;
+  EXPECT_TRUE(refused(transient, false)) << "explicit grain drag";
+  EXPECT_TRUE(refused(steady, true)) << "steady fluid";
+  EXPECT_TRUE(refused(bdf2, true)) << "BDF2";
+  EXPECT_FALSE(refused(transient, true)) << "the supported case";
 }

@@ -49,9 +49,11 @@
 // transient stable at beta dt / m up to 59), a pair along its line of centres (Stimson & Jeffery),
 // the exact momentum exchange; its exact restart is CoupledRun.ShellSampledDragRestartsBitForBit
 // (tests/sim/test_coupled_run_shell.cpp). Its blend with the default model keeps the drag continuous
-// at the dilute threshold; at a wall the blend's first step adds 5% (a DISABLED test); it is off by
-// default (it engages at every d/h; docs/coupling.md). The default model in 2D (square array of
-// disks) is measured near the end of the file.
+// at the dilute threshold; at a wall the blend's first step adds 5% (a DISABLED test). Since 2026-12-13
+// evening it has a weight in d/h (0 for h >= 3 d, 1 from d/h = 2/3 to 3, 0 from d/h = 4: one model across
+// the scales, the 3D case files' default), tested for the unresolved end bit for bit and for continuity
+// across both ramps (docs/coupling.md, "The shell law across the scales"). The default model in 2D
+// (square array of disks) is measured near the end of the file.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -132,6 +134,7 @@ mesh::Mesh<3> periodic_cube(double L, const Vec3& x0, double s, double r0, doubl
 
 struct ArrayResult {
   double d_over_h = 0;     // the stepper's d / h (its local element size)
+  double sigma = 0;        // the shell law's weight (shell_law_weight)
   double weight = 0;       // the law's weight w
   double k_ratio = 0;      // K_h / K
   double force_ratio = 0;  // the stepper's force on the sphere / (G L^3) (momentum balance)
@@ -149,12 +152,19 @@ struct ArrayResult {
 // 0.70 to 0.77), which the bounds below leave room for.
 // shell: CoupledParameters::shell_sampled_drag, stepped until U changes by less than 1e-6 (the explicit
 // part's Picard lag; at most 200 steps).
+// flow_past_array_on: the same on a given mesh (the cube's, refined around array_centre), for a sphere
+// of diameter d (L stays 16: one mesh for several diameters).
+const Vec3 array_centre = Vec3::Constant(8.0) + Vec3(0.037, -0.021, 0.011);  // of the refinement
+ArrayResult flow_past_array_on(const mesh::Mesh<3>& mesh, double s, const Vec3& offset, bool shell, double d);
 ArrayResult flow_past_array(double s, const Vec3& offset = Vec3::Zero(), bool shell = false) {
-  const double d = 1.0, a = 0.5 * d, L = 16.0 * d, mu = 1.0, G = 1.0;
-  const double rho = 1e-9;  // Re = rho U d / mu ~ 1e-7: Schiller-Naumann's correction 1e-5
-  const Vec3 centre = Vec3::Constant(0.5 * L) + Vec3(0.037, -0.021, 0.011);  // of the refinement
-  const Vec3 x0 = centre + offset * s;                                       // of the sphere
-  const auto mesh = periodic_cube(L, centre, s, a + 2.0 * s, 0.3, std::max(s, L / 8.0));
+  const double a = 0.5, L = 16.0;
+  return flow_past_array_on(periodic_cube(L, array_centre, s, a + 2.0 * s, 0.3, std::max(s, L / 8.0)), s, offset, shell,
+                            1.0);
+}
+ArrayResult flow_past_array_on(const mesh::Mesh<3>& mesh, double s, const Vec3& offset, bool shell, double d) {
+  const double a = 0.5 * d, L = 16.0, mu = 1.0, G = 1.0;
+  const double rho = 1e-9;                    // Re = rho U d / mu ~ 1e-7: Schiller-Naumann's correction 1e-5
+  const Vec3 x0 = array_centre + offset * s;  // of the sphere
 
   fluid::Parameters<3> fp;
   fp.density = rho;
@@ -197,15 +207,12 @@ ArrayResult flow_past_array(double s, const Vec3& offset = Vec3::Zero(), bool sh
   out.force_ratio = stepper.fluid_force()[0].x() / F;
   out.drag_ratio = (stepper.fluid_force()[0].x() - stepper.pressure_force()[0].x()) / F;
   out.weight = stepper.law_weight()[0];
-  out.d_over_h = out.report.max_resolution;
-  if (out.d_over_h == 0.0) {  // d <= h: the element holding the centre, (6 |e|)^(1/3) as the stepper's h
-    mesh::PointLocator<3> locator(mesh);
-    out.d_over_h = d / std::cbrt(6.0 * mesh.measure(locator.locate(x0).element));
-  }
+  out.sigma = stepper.shell_law_weight()[0];
+  out.d_over_h = d / stepper.element_size()[0];
   std::printf(
-      "[semi-resolved] s = %.4f: d/h = %.3f, w = %.3f, K_h/K = %.4f (pressure force %.3f, drag %.3f of G L^3), "
-      "F_grain/(G L^3) = %.4f, u_g/U = %.3f, U change %.1e, %d nodes, %d steps\n",
-      s, out.d_over_h, out.weight, out.k_ratio, stepper.pressure_force()[0].x() / F,
+      "[semi-resolved] s = %.4f: d/h = %.3f, w = %.3f, sigma = %.3f, K_h/K = %.4f (pressure force %.3f, drag %.3f of "
+      "G L^3), F_grain/(G L^3) = %.4f, u_g/U = %.3f, U change %.1e, %d nodes, %d steps\n",
+      s, out.d_over_h, out.weight, stepper.shell_law_weight()[0], out.k_ratio, stepper.pressure_force()[0].x() / F,
       (stepper.fluid_force()[0].x() - stepper.pressure_force()[0].x()) / F, out.force_ratio,
       stepper.fluid_velocity_at_grains()[0].x() / U, out.change, out.nodes, out.steps);
   std::fflush(stdout);
@@ -288,22 +295,183 @@ TEST(SemiResolved, DISABLED_WholeRangeWithinTheBoundsAndContinuous) {
 // over a shell of radius r = max(2a, a + h) around the grain, corrected by the exact Stokes relation
 // for the shell average, <u>_shell = U0 - F / (6 pi mu r) for r >= a (the direction average of the
 // Oseen tensor is 1 / (6 pi mu r); the sphere's degenerate quadrupole averages to zero): F = 6 pi mu a
-// (<u>_shell - v) / (1 - a / r), at every d/h (no penalisation). Stepped to the steady state of its
-// explicit part (U change < 1e-6). Bound: 5% at every d/h (the far-field mesh's share,
-// flow_past_array), fixed with the in-test prototype of 2026-12-13 (r = max(2a, a + gmsh size), eps = 1
-// in the fluid: K_h/K = 0.998, 1.014, 1.039, 1.039, 1.037, 1.030, 1.026, 1.024, 1.024, 1.023 at the
-// d/h of the sweep). The momentum balance checks the exact exchange: the grain carries G L^3.
-TEST(SemiResolved, ShellSampledStokesLawHoldsOverTheWholeRange) {
+// (<u>_shell - v) / (1 - a / r), weighted in d/h (shell_scale_weight in coupled_stepper.cpp): 0 for
+// h >= 3 d, 1 from d/h = 2/3 to 3, 0 from d/h = 4 (the penalisation). The model across the scales, at
+// the d/h of the sweep (gmsh sizes 4 d to d/6): the unresolved end (d/h < 1/3) must be the default
+// model (shell weight 0); where the weight is 1 and in the hand-over
+// to the penalisation (3 < d/h < 4, both ends verified within the bound) 5% (the far-field mesh's
+// share, flow_past_array), fixed with the in-test prototype of 2026-12-13 (r = max(2a, a + gmsh size),
+// eps = 1 in the fluid: K_h/K = 0.998, 1.014, 1.039, 1.039, 1.037, 1.030, 1.026, 1.024, 1.024, 1.023 at
+// the d/h of the sweep); the resolved end (d/h >= 4) the penalisation alone, within its bound
+// (ResolvedEnd... above). Stepped to the steady state of the explicit part (U change < 1e-6). The
+// momentum balance checks the exact exchange: where the shell law has all the weight the fluid has eps =
+// 1 and the grain's drag carries G L^3. Measured 2026-12-13 evening: d/h 0.23 (default model) 0.761;
+// 0.84, 1.73, 2.62 (shell law alone) 1.023, 1.026, 1.026; 3.45 (blend, shell weight 0.994) 0.973; 5.29
+// (penalisation) 1.038.
+TEST(SemiResolved, ShellSampledModelAcrossTheScales) {
   for (double dh : {0.25, 1.0, 2.0, 3.0, 4.0, 6.0}) {
     const ArrayResult r = flow_past_array(1.0 / dh, Vec3::Zero(), true);
-    EXPECT_EQ(r.report.n_shell_sampled, 1) << "gmsh size d/" << dh;
-    EXPECT_EQ(r.report.n_resolved > 0 ? r.weight : 1.0, 1.0);
     EXPECT_LT(r.change, 1e-6) << "gmsh size d/" << dh << ": not converged in " << r.steps << " steps";
-    // The fluid (eps = 1: the grain is a point force) has no net pressure force in the periodic cell,
-    // so the drag it receives, exactly minus the grain's, carries the body force.
-    EXPECT_NEAR(r.drag_ratio, 1.0, 1e-5) << "momentum: the sphere's drag carries the body force on the cell";
-    EXPECT_LT(std::abs(r.k_ratio - 1.0), 0.05) << "gmsh size d/" << dh << ", d/h = " << r.d_over_h;
+    if (r.d_over_h < 1.0 / 3.0) {
+      // The default model (bit for bit: ShellSampledLawLeavesUnresolvedRunsUnchanged), 0.761: low by its
+      // self-induced velocity and the images on a mesh of 4 elements per period (DISABLED_WholeRange...).
+      EXPECT_EQ(r.sigma, 0.0);
+      EXPECT_EQ(r.report.n_shell_sampled, 0);
+    } else if (r.d_over_h >= 4.0) {
+      EXPECT_EQ(r.sigma, 0.0);
+      EXPECT_EQ(r.report.n_shell_sampled, 0);
+      EXPECT_LT(std::abs(r.k_ratio - 1.0), resolved_bound(r.d_over_h)) << "d/h = " << r.d_over_h;
+    } else {
+      EXPECT_EQ(r.report.n_shell_sampled, 1) << "gmsh size d/" << dh;
+      if (r.d_over_h >= 2.0 / 3.0 && r.d_over_h <= 3.0) {
+        EXPECT_EQ(r.sigma, 1.0) << "d/h = " << r.d_over_h;
+        EXPECT_EQ(r.weight, 1.0);
+        // The fluid (eps = 1: the grain is a point force) has no net pressure force in the periodic
+        // cell, so the drag it receives, exactly minus the grain's, carries the body force.
+        EXPECT_NEAR(r.drag_ratio, 1.0, 1e-5) << "momentum: the sphere's drag carries the body force on the cell";
+      }
+      EXPECT_LT(std::abs(r.k_ratio - 1.0), 0.05) << "gmsh size d/" << dh << ", d/h = " << r.d_over_h;
+    }
   }
+}
+
+// The shell law's weight in d/h is exactly 0 for h >= 3 d: an unresolved run is the default model's bit
+// for bit with the option on. Free grains settling together in a closed box (structured mesh of cells
+// h = 0.5: the stepper's h, (6 |e|)^(1/3) of its right simplices), Navier-Stokes, 12 steps, PCM and OCM:
+// d/h = 0.32, every position, velocity, fluid velocity and pressure identical with the option on and
+// off. Control (the test would see the law): at d/h = 0.5 (shell weight 0.5) the runs differ.
+TEST(SemiResolved, ShellSampledLawLeavesUnresolvedRunsUnchanged) {
+  struct Run {
+    std::vector<Vec3> x, v;
+    std::vector<double> u, p;
+    int shell = 0;
+  };
+  auto run = [](double d, PorosityMethod porosity, bool shell) {
+    const double box = 4.0;
+    const auto m = mesh::structured_box<3>(Vec3::Zero(), Vec3::Constant(box), {8, 8, 8});
+    const Vec3 gravity(0.0, 0.0, -1.0);
+    fluid::Parameters<3> fp;
+    fp.density = 1.0;
+    fp.viscosity = 0.05;
+    fp.gravity = gravity;
+    fluid::Solver<3> fluid(m, fp);
+    for (const char* name : {"left", "right", "bottom", "top", "back", "front"})
+      if (m.has_physical_name(name)) fluid.set_wall(name);
+    grains::GrainSystem<3> grains;
+    grains.gravity = gravity;
+    for (int k = 0; k < 5; ++k)
+      grains.add_grain(Vec3(1.1 + 0.43 * k, 2.03 - 0.21 * k, 2.6 + 0.17 * k), 0.5 * d, 2.5, 0);
+    CoupledParameters cp;
+    cp.porosity = porosity;
+    cp.shell_sampled_drag = shell;
+    CoupledStepper<3> stepper(grains, fluid, m, cp);
+    Run out;
+    for (int s = 0; s < 12; ++s) out.shell += stepper.step(0.05).n_shell_sampled;
+    out.x = grains.bodies.x;
+    out.v = grains.bodies.v;
+    out.u = fluid.velocity();
+    out.p = fluid.pressure();
+    return out;
+  };
+  for (PorosityMethod porosity : {PorosityMethod::centroid, PorosityMethod::overlap}) {
+    const Run off = run(0.16, porosity, false), on = run(0.16, porosity, true);
+    EXPECT_EQ(on.shell, 0);
+    ASSERT_EQ(on.x.size(), off.x.size());
+    for (std::size_t g = 0; g < on.x.size(); ++g) {
+      EXPECT_EQ(on.x[g], off.x[g]) << "grain " << g;
+      EXPECT_EQ(on.v[g], off.v[g]) << "grain " << g;
+    }
+    EXPECT_TRUE(on.u == off.u) << "fluid velocity";
+    EXPECT_TRUE(on.p == off.p) << "pressure";
+    EXPECT_GT(off.v[0].norm(), 0.0);
+  }
+  const Run off = run(0.25, PorosityMethod::overlap, false), on = run(0.25, PorosityMethod::overlap, true);
+  EXPECT_EQ(on.shell, 5 * 12) << "control: d/h = 0.5 is on the shell law's ramp";
+  EXPECT_NE(on.v[0], off.v[0]) << "control: the shell law changes the run at d/h = 0.5";
+  std::printf("[shell unresolved] control d/h 0.5: v_z on %.6f, off %.6f\n", on.v[0].z(), off.v[0].z());
+}
+
+namespace {
+// K_h/K and the stepper's d/h of a fixed sphere of diameter d in the periodic cube on ONE mesh (gmsh
+// size s, refined within `refine`), the shell law on, for each d of `diameters`.
+std::vector<ArrayResult> scale_sweep(double s, double refine, const std::vector<double>& diameters, double grading,
+                                     double far_size) {
+  const double L = 16.0;
+  const auto mesh = periodic_cube(L, array_centre, s, refine, grading, std::max(s, far_size));
+  std::vector<ArrayResult> out;
+  for (double d : diameters) out.push_back(flow_past_array_on(mesh, s, Vec3::Zero(), true, d));
+  return out;
+}
+}  // namespace
+
+namespace {
+// One ramp of the continuity test below: the sweep over `diameters` on one mesh (gmsh size s, refined
+// within `refine`) must start below d/h = below and end above d/h = above, and every neighbouring pair
+// keep |ln(K_2 / K_1)| <= S |ln(x_2 / x_1)|.
+void check_ramp(double s, double refine, const std::vector<double>& diameters, double grading, double far_size,
+                double below, double above) {
+  const double S = resolved_bound(1.0);
+  const auto r = scale_sweep(s, refine, diameters, grading, far_size);
+  ASSERT_LT(r.front().d_over_h, below) << "the sweep does not start before the ramp";
+  ASSERT_GT(r.back().d_over_h, above) << "the sweep does not end after the ramp";
+  double worst = 0.0;
+  for (std::size_t k = 1; k < r.size(); ++k) {
+    const double ratio =
+        std::abs(std::log(r[k].k_ratio / r[k - 1].k_ratio)) / std::abs(std::log(r[k].d_over_h / r[k - 1].d_over_h));
+    worst = std::max(worst, ratio);
+    EXPECT_LT(ratio, S) << "d/h " << r[k - 1].d_over_h << " -> " << r[k].d_over_h << ": K_h/K " << r[k - 1].k_ratio
+                        << " -> " << r[k].k_ratio;
+  }
+  std::printf("[shell ramp] d/h %.2f - %.2f: largest |d ln K / d ln (d/h)| = %.3f (bound %.3f)\n", below, above, worst,
+              S);
+  std::fflush(stdout);
+}
+std::vector<double> geometric(double from, double to, double factor) {
+  std::vector<double> out;
+  for (double d = from; d < to; d *= factor) out.push_back(d);
+  return out;
+}
+}  // namespace
+
+// Continuity of the model across its ramps in d/h (shell_scale_weight: from 0 at d/h = 1/3 to 1 at 2/3,
+// from 1 at 3 to 0 at 4). A fixed sphere in the periodic cube (flow_past_array), ONE mesh per ramp (so
+// that the mesh does not change between points: gmsh size 2 d for the rise, 0.28 d for the fall), the
+// diameter stepped by 5% (the same step in d/h as a 5% change of h) from below to above the ramp.
+// Bound (fixed before the sweep was run): between neighbouring points |ln(K_2 / K_1)| <= S |ln(x_2 /
+// x_1)|, x = d/h and S = d ln F / d ln a = 1.097 (Hasimoto's array, ResolvedEnd... above): a change of
+// the grain's size relative to the mesh may not move the drag more than the same relative change of the
+// grain's radius moves the force itself; a switch, or a blend whose drag saturates at a small weight,
+// breaks it. K is the array's at each diameter (phi = pi d^3 / (6 L^3)). Two tests, one per ramp. Measured
+// 2026-12-13 evening: see docs/coupling.md, "The shell law across the scales". Limit (review): with 5-6%
+// steps the bound allows 5.4-6.4% between neighbours, so neither the linear rise (largest 1.056) nor a
+// linear penalisation weight in the hand-over (a 5% step within d/h 3.00-3.10) would fail it; the
+// pointed test after these two does that for the hand-over's start.
+TEST(SemiResolved, ShellSampledDragContinuousAcrossTheUnresolvedRamp) {
+  check_ramp(2.0, 5.0, geometric(0.65, 1.65, 1.05), 0.3, 2.0, 1.0 / 3.0, 2.0 / 3.0);
+}
+
+TEST(SemiResolved, ShellSampledDragContinuousAcrossTheResolvedRamp) {
+  check_ramp(0.28, 1.3, geometric(0.92, 1.40, 1.06), 0.6, 4.0, 3.0, 4.0);
+}
+
+// The start of the hand-over to the penalisation, finely: a penalty at a few percent of its weight
+// already holds the fluid inside the grain, so a weight linear in d/h put a 5% step into the first 3%
+// of the ramp (measured 0.974 at weight 0.97 against 1.024 at weight 1; docs/coupling.md). The same
+// bound as the ramps' (|ln(K_2 / K_1)| <= S |ln(x_2 / x_1)|, S = 1.097, from the force's own
+// sensitivity to the radius), between d/h just below 3 (shell law alone) and about 3.03: 1.6% here.
+TEST(SemiResolved, ShellSampledDragHasNoStepWhereTheHandOverStarts) {
+  const double d0 = 0.92 * 1.06;  // d/h 3.00 on this mesh (the resolved ramp's sweep)
+  const auto r = scale_sweep(0.28, 1.3, {0.995 * d0, 1.01 * d0}, 0.6, 4.0);
+  ASSERT_EQ(r.size(), 2u);
+  ASSERT_LT(r[0].d_over_h, 3.0) << "the first point is not before the hand-over";
+  ASSERT_GT(r[1].d_over_h, 3.0) << "the second point is not in the hand-over";
+  ASSERT_LT(r[1].d_over_h, 3.1) << "the second point is not at the hand-over's start";
+  const double S = resolved_bound(1.0);
+  const double ratio = std::abs(std::log(r[1].k_ratio / r[0].k_ratio)) / std::log(r[1].d_over_h / r[0].d_over_h);
+  EXPECT_LT(ratio, S) << "d/h " << r[0].d_over_h << " -> " << r[1].d_over_h << ": K_h/K " << r[0].k_ratio << " -> "
+                      << r[1].k_ratio;
+  std::printf("[shell hand-over start] d/h %.3f -> %.3f: K_h/K %.4f -> %.4f, |d ln K / d ln (d/h)| = %.3f (bound %.3f)\n",
+              r[0].d_over_h, r[1].d_over_h, r[0].k_ratio, r[1].k_ratio, ratio, S);
 }
 
 // The shell-sampled law's rule (coupled_stepper.hpp, "Shell-sampled drag"): a grain whose neighbours'
@@ -829,7 +997,12 @@ mesh::Mesh<3> wall_channel(double L, double x0, double z0, double s, double r0, 
 // 1 - sigma of the default model adds its full blockage to the shell law's drag. Before the blend
 // (the shell law switched off as soon as a point left the mesh) the drag fell from 1.220 to 1.099 in
 // one step of 0.025 d; with the shell average over the points inside (not counting the ones outside as
-// fluid at rest) it rose from 1.220 to 1.277.
+// fluid at rest) it rose from 1.220 to 1.277. Tried 2026-12-13 evening, none passes (docs/coupling.md,
+// "The shell law across the scales"): sigma_inside linear in the shell's distance to the wall (1 when
+// the shell touches it, 0 when the grain does), +7% in the first step (1.290 at sigma 0.92: the
+// penalisation's saturation, not the rate of sigma); with the geometric penalisation weight as well,
+// smooth for six steps (1.208 ... 1.246) then +-7% from step to step at gaps below 0.2 d; the geometric
+// weight with this sigma_inside, -4% then +6%.
 TEST(SemiResolved, DISABLED_ShellSampledLawLeavesContinuouslyAtAWall) {
   const double a = 0.5, L = 8.0, mu = 1.0, G = 1.0, s = 0.5;
   const double x0 = 4.037, z0 = 3.989;

@@ -5,7 +5,8 @@
 // new. Two spheres of d = 0.2 falling side by side in a closed cube of viscous liquid, mesh size 0.25
 // (the stepper's d/h about 1: the semi-resolved range), OCM: a run cut at t = 0.05 and restarted to
 // 0.1 must end in the same bytes as the run straight to 0.1; the option must change the run (the
-// checkpoint without it differs), so the shell law was in use.
+// checkpoint without it differs), so the shell law was in use; and the same case without the key
+// runs the same bytes (the law is the case files' default in 3D).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -100,6 +101,15 @@ shell_sampled_drag = true
     EXPECT_EQ(ma.column(column), mb.column(column)) << column;
   sim::run_case(sim::load_case(path, {"coupling.shell_sampled_drag=false"}), quiet(off));
   EXPECT_FALSE(slurp(off + "/checkpoint.bin") == straight) << "the option changed nothing: the shell law was not used";
+  // The law is the case files' default in 3D: the same case without the key runs the same bytes.
+  std::string implicit_default = cube;
+  const std::string line = "shell_sampled_drag = true\n";
+  implicit_default.erase(implicit_default.find(line), line.size());
+  std::ofstream(folder + "/default.toml") << implicit_default;
+  const std::string by_default = scratch("default");
+  sim::run_case(sim::load_case(folder + "/default.toml"), quiet(by_default));
+  EXPECT_TRUE(slurp(by_default + "/checkpoint.bin") == straight)
+      << "a 3D case without coupling.shell_sampled_drag does not run the shell law";
   const auto ke = ma.column("kinetic_energy");
   EXPECT_GT(ke.back(), 0.0);
   if (!::testing::Test::HasFailure()) fs::remove_all(scratch_root());

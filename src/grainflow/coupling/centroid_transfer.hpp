@@ -45,6 +45,8 @@ class CentroidTransfer {
   void require_inside(const LocateReport& report, std::span<const Point> centres) const;
   // -1 for a grain outside the mesh.
   const std::vector<int>& element_of_grain() const { return element_of_grain_; }
+  // The P1 weights (barycentric coordinates) of each centre in that element.
+  const std::vector<std::array<double, dim + 1>>& weight_of_grain() const { return weight_of_grain_; }
 
   // Scalar transfer: nodal[i] = sum_g value[g] lambda_i(x_g) / V_i (n_nodes values).
   void transfer(std::span<const double> value, std::vector<double>& nodal);

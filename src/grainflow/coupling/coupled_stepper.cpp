@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <ctime>
 #include <numbers>
 #include <sstream>
 
@@ -12,10 +13,38 @@
 namespace grainflow::coupling {
 
 namespace {
+double cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 // Potential flow's added-mass coefficient of a translating cylinder (2D) or sphere (3D): the fluid
 // around a resolved grain that the fluid step accelerates with it (force_step, hold_forces).
 template <int dim>
 constexpr double added_mass_coefficient_v = dim == 2 ? 1.0 : 0.5;
+
+// The shell-sampled law's weight in d / h (coupled_stepper.hpp, "Shell-sampled drag"; docs/coupling.md,
+// "The shell law across the scales"): exactly 0 for h >= 3 d (the unresolved model, verified against the
+// drag laws, untouched), rising to 1 at h = 1.5 d, 1 up to d = 3 h (where the element-size weight has
+// given the default model entirely to the penalisation), falling linearly to 0 at d = 4 h (the resolved
+// scale: the penalisation alone, with its torque and walls). Chosen from the measured error curves
+// (fixed sphere in a periodic cube against Hasimoto's array): the default model is 29-44% low from d/h
+// 0.27 to 0.84 and the shell law within 1-3% there, so the weight rises as early as the fixed zero at
+// d/h = 1/3 allows, over a factor 2 in d/h; the drag responds to the weight more strongly near full
+// weight (d ln K / d sigma from 0.17 at sigma = 0 to 0.56 at 1, measured on one mesh), so the rise is
+// 1 - (1 - t)^2 in t = (d/h - 1/3) / (1/3), whose slope vanishes at full weight (a linear rise gave
+// |d ln K / d ln (d/h)| up to 1.06 at its top, near the test's bound 1.1). At d/h 3-4 both models are
+// within 2-4% of the reference and the ramp only hands over.
+double shell_scale_weight(double d_over_h) {
+  constexpr double rise_begin = 1.0 / 3.0, rise_end = 2.0 / 3.0, fall_begin = 3.0, fall_end = 4.0;
+  if (d_over_h <= rise_begin || d_over_h >= fall_end) return 0.0;
+  if (d_over_h < rise_end) {
+    const double t = (d_over_h - rise_begin) / (rise_end - rise_begin);
+    return 1.0 - (1.0 - t) * (1.0 - t);
+  }
+  return std::min(1.0, (fall_end - d_over_h) / (fall_end - fall_begin));
+}
 }  // namespace
 
 std::string_view coupling_scheme_name(CouplingScheme scheme) {
@@ -41,7 +70,34 @@ CoupledStepper<dim>::CoupledStepper(grains::GrainSystem<dim>& grains, fluid::Sol
   if (parameters_.shell_sampled_drag && dim != 3)
     throw Error("the shell-sampled drag is written for 3D only", "coupling.shell_sampled_drag",
                 "set coupling.shell_sampled_drag = false in 2D (Stokes' paradox: no shell relation for a cylinder)");
+  if (parameters_.exact_momentum && parameters_.scheme != CouplingScheme::staggered)
+    throw Error("the exact momentum exchange is written for the staggered scheme", "CoupledParameters::exact_momentum",
+                "use the staggered scheme, or leave exact_momentum off");
+  // The kick (give_backward_euler_impulse) repays the grain side's backward Euler drag: without
+  // implicit grain drag, or in a steady fluid, there is nothing to repay, and with BDF2 the fluid's
+  // momentum change is not its mass-matrix row sums times the velocity change.
+  if (parameters_.exact_momentum &&
+      (!parameters_.implicit_grain_drag || fluid.parameters().steady ||
+       fluid.parameters().time_scheme != fluid::TimeScheme::backward_euler))
+    throw Error("the exact momentum exchange is written for implicit grain drag and a backward-Euler fluid step",
+                "CoupledParameters::exact_momentum",
+                "use implicit_grain_drag with a transient backward-Euler fluid, or leave exact_momentum off");
   if (parameters_.porosity == PorosityMethod::overlap) ocm_ = std::make_unique<OverlapTransfer<dim>>(mesh, locator_);
+  basis_gradients_.resize(static_cast<std::size_t>(mesh.n_simplices()));
+  for (int e = 0; e < mesh.n_simplices(); ++e) {
+    const auto& s = mesh.simplices()[static_cast<std::size_t>(e)];
+    Eigen::Matrix<double, dim, dim> jacobian;  // columns x_k - x_0
+    for (int k = 0; k < dim; ++k)
+      jacobian.col(k) = mesh.nodes()[static_cast<std::size_t>(s[static_cast<std::size_t>(k + 1)])] -
+                        mesh.nodes()[static_cast<std::size_t>(s[0])];
+    const Eigen::Matrix<double, dim, dim> inverse = jacobian.inverse();  // rows: grad lambda_1..dim
+    auto& grad = basis_gradients_[static_cast<std::size_t>(e)];
+    grad[0] = Point::Zero();
+    for (int k = 0; k < dim; ++k) {
+      grad[static_cast<std::size_t>(k + 1)] = inverse.row(k).transpose();
+      grad[0] -= grad[static_cast<std::size_t>(k + 1)];
+    }
+  }
 }
 
 template <int dim>
@@ -156,15 +212,15 @@ void CoupledStepper<dim>::build_stencils() {
   } else {
     // PCM: the P1 weights at the centre, in its element.
     for (std::size_t g = 0; g < n; ++g) {
-      int e = element[g];
+      const int e = element[g];
       if (e >= 0) {
-        const auto where = locator_.locate(x_[g], e);
-        const auto& s = mesh_->simplices()[static_cast<std::size_t>(where.element)];
+        // The weights pcm_.locate found (locating again from them gave the same, at 25% of the stepper's cost).
+        const auto& s = mesh_->simplices()[static_cast<std::size_t>(e)];
         for (std::size_t k = 0; k <= dim; ++k) {
           share_node_.push_back(s[k]);
-          share_.push_back(where.barycentric[k]);
+          share_.push_back(pcm_.weight_of_grain()[g][k]);
         }
-        element_id_.push_back(where.element);
+        element_id_.push_back(e);
         element_fraction_.push_back(1.0);
       }
       share_offsets_[g + 1] = static_cast<int>(share_.size());
@@ -194,8 +250,9 @@ void CoupledStepper<dim>::build_stencils() {
   shell_blend_.assign(n, 0.0);
   if (!parameters_.shell_sampled_drag) return;
   // Shell-sampled drag (file comment): called from porosity_step while eps_ still holds the nodal
-  // solid fraction phi. The shell law's weight sigma = sigma_dilute sigma_inside blends it with the
-  // default model, so that a grain leaves it continuously: sigma_dilute falls from 1 to 0 as the
+  // solid fraction phi. The shell law's weight sigma = sigma_scale sigma_dilute sigma_inside blends it
+  // with the default model, so that a grain leaves it continuously: sigma_scale is the weight in d / h
+  // (shell_scale_weight: 0 for h >= 3 d and d >= 4 h), sigma_dilute falls from 1 to 0 as the
   // neighbours' share-weighted solid fraction (the grain's own V_g s_gi / V_i excluded; OCM lists a
   // node once per element it shares with the grain: summed first) goes from 0.05 to 0.10, and
   // sigma_inside from 1 to 0 as the fraction of the shell's points inside the mesh goes from 1 to 0.9
@@ -208,6 +265,8 @@ void CoupledStepper<dim>::build_stencils() {
   for (std::size_t g = 0; g < n; ++g) {
     shell_offsets_[g + 1] = shell_offsets_[g];
     if (share_offsets_[g] == share_offsets_[g + 1] || element_size_[g] == 0.0) continue;
+    const double scale = shell_scale_weight(2.0 * radius_[g] / element_size_[g]);
+    if (scale == 0.0) continue;  // unresolved (h >= 3 d) or resolved (d >= 4 h): the default model
     auto node = [&](int k) { return static_cast<std::size_t>(share_node_[static_cast<std::size_t>(k)]); };
     for (int k = share_offsets_[g]; k < share_offsets_[g + 1]; ++k)
       own_fraction_[node(k)] += volume_[g] * share_[static_cast<std::size_t>(k)] / volume[node(k)];
@@ -239,7 +298,8 @@ void CoupledStepper<dim>::build_stencils() {
       }
     }
     const auto n_inside = static_cast<double>((shell_node_.size() - begin) / (dim + 1));
-    const double sigma = dilute * std::clamp((n_inside / n_shell - min_inside) / (1.0 - min_inside), 0.0, 1.0);
+    const double inside = std::clamp((n_inside / n_shell - min_inside) / (1.0 - min_inside), 0.0, 1.0);
+    const double sigma = scale * inside * dilute;
     if (sigma == 0.0) {
       shell_node_.resize(begin);
       shell_weight_.resize(begin);
@@ -253,9 +313,23 @@ void CoupledStepper<dim>::build_stencils() {
     for (auto k = begin; k < shell_weight_.size(); ++k) shell_weight_[k] /= n_shell;
     shell_offsets_[g + 1] = static_cast<int>(shell_node_.size());
     shell_radius_[g] = r;
-    shell_blend_[g] = sigma;
-    // The shell law has no penalisation: the penalised part of the grain is (1 - sigma)(1 - w).
-    law_weight_[g] = sigma + (1.0 - sigma) * law_weight_[g];
+    // The weights. In d / h (sigma_scale) the default model's part 1 - sigma_scale splits into the law,
+    // (1 - sigma_scale) w0, and the penalisation, whose blockage saturates at a small weight (a penalty
+    // of 0.03 C mu / h^2 still holds the fluid inside the grain: with the weight (1 - sigma)(1 - w0) the
+    // drag at d/h = 3.45 fell from the shell law's 1.024 to 0.974 of the reference between sigma = 1 and
+    // 0.97, docs/coupling.md). Its drag follows the Brinkman length sqrt(mu / gamma) against the grain's
+    // radius, i.e. log gamma, so its weight is interpolated geometrically, from the penalty whose
+    // Brinkman length is the radius (p_min = h^2 / (C a^2) of the full C mu / h^2; a porous sphere of
+    // that permeability has 18% of a solid one's drag) to the full one: (1 - w0) s p_min^(1 - s),
+    // s = 1 - sigma_scale; the shell law takes the rest. The dilute and inside weights then blend that
+    // linearly with the default model (law w0, penalisation 1 - w0), as before: with the geometric
+    // weight there too the drag fell by 6% in the first step of the dilute threshold's test, and at a
+    // wall it moved the +5% of the onset to -4% and +6% two steps later (docs/coupling.md).
+    const double w0 = law_weight_[g], rest = 1.0 - scale, kept = dilute * inside;
+    const double p_min = std::min(1.0, element_size_[g] * element_size_[g] / (parameters_.resolved_penalty * a * a));
+    const double penalised = (1.0 - w0) * rest * std::pow(p_min, 1.0 - rest);
+    shell_blend_[g] = kept * (1.0 - rest * w0 - penalised);
+    law_weight_[g] = 1.0 - kept * penalised - (1.0 - kept) * (1.0 - w0);
   }
 }
 
@@ -500,13 +574,13 @@ void CoupledStepper<dim>::pressure_coupling_step(double dt, double theta) {
   // cluster are left out).
   const auto& g = *grains_;
   const std::size_t n = x_.size(), n_bodies = g.n_bodies();
-  std::vector<double> beta_body(n_bodies, 0.0);
-  for (std::size_t q = 0; q < n; ++q) beta_body[static_cast<std::size_t>(g.particles.body[q])] += beta_stiff_[q];
+  beta_body_.assign(n_bodies, 0.0);
+  for (std::size_t q = 0; q < n; ++q) beta_body_[static_cast<std::size_t>(g.particles.body[q])] += beta_stiff_[q];
   kappa_grain_.assign(n, 0.0);
   for (std::size_t q = 0; q < n; ++q) {
     const auto b = static_cast<std::size_t>(g.particles.body[q]);
     const double inverse_mass = g.bodies.fixed[b] ? 0.0 : g.bodies.inverse_mass[b];
-    const double a = parameters_.implicit_grain_drag ? dt * inverse_mass * beta_body[b] : 0.0;
+    const double a = parameters_.implicit_grain_drag ? dt * inverse_mass * beta_body_[b] : 0.0;
     // Weighted with the law's weight w: a resolved grain responds to the pressure as a rigid body
     // (to its mean gradient), which a nodal kappa cannot express; its local kappa grad(dp) fights the
     // penalisation that holds the fluid inside it (measured: the settling disk of test_resolved.cpp
@@ -519,24 +593,6 @@ void CoupledStepper<dim>::pressure_coupling_step(double dt, double theta) {
   scatter<1>(kappa_grain_.data(), nullptr, kappa_);
   for (double& k : kappa_) k = std::max(k, 0.0);  // the locator's -1e-16 weights (drag_step)
   fluid_->set_pressure_coupling(kappa_);
-}
-
-template <int dim>
-std::array<Vec<dim>, dim + 1> CoupledStepper<dim>::basis_gradients(int e) const {
-  const auto& s = mesh_->simplices()[static_cast<std::size_t>(e)];
-  const auto& nodes = mesh_->nodes();
-  Eigen::Matrix<double, dim, dim> jacobian;  // columns x_k - x_0
-  for (int k = 0; k < dim; ++k)
-    jacobian.col(k) =
-        nodes[static_cast<std::size_t>(s[static_cast<std::size_t>(k + 1)])] - nodes[static_cast<std::size_t>(s[0])];
-  const Eigen::Matrix<double, dim, dim> inverse = jacobian.inverse();  // rows: grad lambda_1..dim
-  std::array<Point, dim + 1> grad;
-  grad[0] = Point::Zero();
-  for (int k = 0; k < dim; ++k) {
-    grad[static_cast<std::size_t>(k + 1)] = inverse.row(k).transpose();
-    grad[0] -= grad[static_cast<std::size_t>(k + 1)];
-  }
-  return grad;
 }
 
 template <int dim>
@@ -582,6 +638,37 @@ void CoupledStepper<dim>::evaluate_fluid_fields() {
       // loop below multiplies by w (and adds the penalised part's buoyancy), hence the division.
       const double sigma = shell_blend_[q], w = law_weight_[q];
       pressure_force_[q] = (sigma * (-volume_[q] * grad_p) + (w - sigma) * pressure_force_[q]) / w;
+    }
+  }
+  if (parameters_.exact_momentum) {
+    // Exact momentum (file comment): the fluid's momentum rows sum to int p_h grad eps_h = sum_i phi_i
+    // int N_i grad p_h (eps = 1 - phi, phi_i = sum_g V_g s_gi / V_i; periodic or where phi vanishes at
+    // the boundary), so the adjoint pressure force of a law grain is -V_g sum_i s_gi G_i, G_i =
+    // int N_i grad p_h / V_i the lumped projection of the P1 gradient (the same for a linear p).
+    const auto n_nodes = static_cast<std::size_t>(mesh_->n_nodes());
+    const auto& volume = pcm_.nodal_volume();
+    nodal_pressure_gradient_.assign(dim * n_nodes, 0.0);
+    for (int e = 0; e < mesh_->n_simplices(); ++e) {
+      const auto& grad = basis_gradients(e);
+      const auto& s = mesh_->simplices()[static_cast<std::size_t>(e)];
+      Point grad_e = Point::Zero();
+      for (int j = 0; j <= dim; ++j)
+        grad_e += p[static_cast<std::size_t>(s[static_cast<std::size_t>(j)])] * grad[static_cast<std::size_t>(j)];
+      grad_e *= mesh_->measure(e) / (dim + 1);
+      for (int node : s)
+        for (std::size_t c = 0; c < dim; ++c)
+          nodal_pressure_gradient_[dim * static_cast<std::size_t>(node) + c] += grad_e[static_cast<Eigen::Index>(c)];
+    }
+    for (std::size_t i = 0; i < n_nodes; ++i)
+      for (std::size_t c = 0; c < dim; ++c) nodal_pressure_gradient_[dim * i + c] /= volume[i];
+    for (std::size_t q = 0; q < n; ++q) {
+      if (law_weight_[q] < 1.0 || shell_blend_[q] > 0.0) continue;
+      Point grad_p = Point::Zero();
+      for (int k = share_offsets_[q]; k < share_offsets_[q + 1]; ++k) {
+        const auto i = static_cast<std::size_t>(share_node_[static_cast<std::size_t>(k)]);
+        grad_p += share_[static_cast<std::size_t>(k)] * Eigen::Map<const Point>(&nodal_pressure_gradient_[dim * i]);
+      }
+      pressure_force_[q] = -volume_[q] * grad_p;
     }
   }
   // Resolved grains (w < 1): the penalised part is a body in clear fluid (eps = 1 there, porosity_step),
@@ -645,27 +732,27 @@ void CoupledStepper<dim>::hold_forces(double dt, double theta, const std::vector
   const std::size_t n = force_.size(), n_bodies = g.n_bodies();
   bodies.force.assign(n_bodies, Point::Zero());
   bodies.torque.assign(n_bodies, grains::GrainSystem<dim>::Spin::Zero());
-  std::vector<double> beta_body(n_bodies, 0.0);
+  beta_body_.assign(n_bodies, 0.0);
   using D = Dim<dim>;
   // Rotational stiffness of the resolved grains' fluid torque, estimated by the Stokes torque on a
   // rotating cylinder (2D, 4 pi mu R^2 per unit length) or sphere (3D, 8 pi mu R^3), weighted 1 - w:
   // the torque is held with it backward Euler as the force is with beta_stiff.
-  std::vector<double> rotation_body(n_bodies, 0.0);
+  rotation_body_.assign(n_bodies, 0.0);
   // The added mass of the fluid around a resolved grain (force_step gives its lagged inertia back),
   // taken implicitly: potential flow's c_a rho_f V_g (c_a = 1 for a cylinder, 1/2 for a sphere).
-  std::vector<double> added_mass_body(n_bodies, 0.0);
+  added_mass_body_.assign(n_bodies, 0.0);
   const double mu = fluid_->parameters().viscosity;
   for (std::size_t q = 0; q < n; ++q) {
     const auto b = static_cast<std::size_t>(g.particles.body[q]);
     bodies.force[b] += force_[q];
     bodies.torque[b] += D::cross_to_spin(centres[q] - bodies.x[b], force_[q]) + torque_[q];
-    beta_body[b] += beta_stiff_[q];
+    beta_body_[b] += beta_stiff_[q];
     if (beta_resolved_[q] > 0.0) {
       const double r = radius_[q];
-      rotation_body[b] += (1.0 - law_weight_[q]) *
-                          (dim == 2 ? 4.0 * std::numbers::pi * mu * r * r : 8.0 * std::numbers::pi * mu * r * r * r);
+      rotation_body_[b] += (1.0 - law_weight_[q]) *
+                           (dim == 2 ? 4.0 * std::numbers::pi * mu * r * r : 8.0 * std::numbers::pi * mu * r * r * r);
       if (q < inner_given_.size() && inner_given_[q])  // force_step gave it (1 + c_a) times its inner inertia
-        added_mass_body[b] +=
+        added_mass_body_[b] +=
             (1.0 - law_weight_[q]) * added_mass_coefficient_v<dim> * fluid_->parameters().density * volume_[q];
     }
   }
@@ -675,15 +762,15 @@ void CoupledStepper<dim>::hold_forces(double dt, double theta, const std::vector
   g.implicit_drag_factor.assign(n_bodies, 0.0);
   for (std::size_t b = 0; b < n_bodies; ++b) {
     const double inverse_mass = bodies.fixed[b] ? 0.0 : bodies.inverse_mass[b];
-    const double a = dt * inverse_mass * beta_body[b];
+    const double a = dt * inverse_mass * beta_body_[b];
     implicit_factor_[b] = a;
     report.max_implicit_factor = std::max(report.max_implicit_factor, a);
     if (parameters_.implicit_grain_drag && a > 0.0) {
       const double m = 1.0 / inverse_mass;
-      const double k = theta * a + (bodies.fixed[b] ? 0.0 : added_mass_body[b] * inverse_mass);
+      const double k = theta * a + (bodies.fixed[b] ? 0.0 : added_mass_body_[b] * inverse_mass);
       bodies.force[b] = (bodies.force[b] - k * m * g.gravity) / (1.0 + k);
       g.implicit_drag_factor[b] = k;  // the contacts' impulses see the same implicit drag (and added mass)
-      const double a_rotation = bodies.fixed[b] ? 0.0 : dt * rotation_body[b] * bodies.inverse_inertia[b].maxCoeff();
+      const double a_rotation = bodies.fixed[b] ? 0.0 : dt * rotation_body_[b] * bodies.inverse_inertia[b].maxCoeff();
       bodies.torque[b] /= (1.0 + theta * (a + a_rotation));
     }
   }
@@ -708,7 +795,7 @@ void CoupledStepper<dim>::force_step(double dt, CoupledReport& report) {
   // fluid's force the drag exchange does not carry, like the buoyancy.
   // The added mass is only taken where it is implicit (hold_forces: implicit grain drag) and only for
   // the grains whose inner momentum change was given back (inner_given_): elsewhere the factor is 1.
-  std::vector<Spin> inner_torque(x_.size(), Spin::Zero());
+  inner_torque_.assign(x_.size(), Spin::Zero());
   inner_given_.assign(x_.size(), 0);
   if (!u_nodal_start_.empty()) {
     const auto& u = fluid_->velocity();
@@ -734,12 +821,59 @@ void CoupledStepper<dim>::force_step(double dt, CoupledReport& report) {
       const double c = (1.0 - law_weight_[q]) * rho * volume_[q] / (deep * dt);
       inner_given_[q] = parameters_.implicit_grain_drag ? 1 : 0;
       pressure_force_[q] += (1.0 + (inner_given_[q] ? added_mass_coefficient_v<dim> : 0.0)) * c * momentum;
-      inner_torque[q] += c * moment;
+      inner_torque_[q] += c * moment;
     }
   }
   exchange_forces(u_grain_, fluid_->velocity(), v_, omega_);
-  for (std::size_t q = 0; q < x_.size(); ++q) torque_[q] += inner_torque[q];
+  for (std::size_t q = 0; q < x_.size(); ++q) torque_[q] += inner_torque_[q];
   hold_forces(dt, 1.0, x_, report);
+}
+
+template <int dim>
+void CoupledStepper<dim>::give_backward_euler_impulse(double dt) {
+  // exact_momentum (file comment): grain q's drag as its sub-steps solved it is beta_q (u^{n+1}(x_q) -
+  // v_q^n) - beta_q (v_b^{n+1} - v_b^n) (hold_forces: m (1 + a) dv = dt (m g + F) + sum R, a = dt sum
+  // beta / m over the body b's particles); the fluid received minus the first part (drag_step, lumped).
+  // The second goes to the fluid now, through the grain's node shares, as a velocity change of the
+  // nodes with the fluid's own mass weights int rho eps_h N_i (the row sums of its mass matrix, whose
+  // change over a step is the fluid's discrete momentum change: tests/coupling/test_momentum.cpp).
+  // Unresolved law grains only (no penalisation, no shell law). Not handled: a node with a velocity
+  // condition gets the kick too, shown in this step's output and overwritten by the next solve (so its
+  // part goes to that boundary, as the drag assembled in its row does), and a periodic image node keeps
+  // its own part instead of handing it to its source, which the next solve then drops: momentum is
+  // exact per step only for grains whose node shares stay off both (test_momentum.cpp).
+  const auto& g = *grains_;
+  const auto n_nodes = static_cast<std::size_t>(mesh_->n_nodes());
+  correction_impulse_.assign(dim * n_nodes, 0.0);
+  bool any = false;
+  for (std::size_t q = 0; q < x_.size(); ++q) {
+    if (beta_resolved_[q] > 0.0 || shell_blend_[q] > 0.0 || beta_stiff_[q] == 0.0) continue;
+    const auto b = static_cast<std::size_t>(g.particles.body[q]);
+    if (g.bodies.fixed[b]) continue;
+    const Point impulse = dt * beta_stiff_[q] * (g.bodies.v[b] - body_velocity_start_[b]);
+    for (int k = share_offsets_[q]; k < share_offsets_[q + 1]; ++k) {
+      const auto i = static_cast<std::size_t>(share_node_[static_cast<std::size_t>(k)]);
+      for (std::size_t c = 0; c < dim; ++c)
+        correction_impulse_[dim * i + c] += share_[static_cast<std::size_t>(k)] * impulse[static_cast<Eigen::Index>(c)];
+    }
+    any = true;
+  }
+  if (!any) return;
+  // int rho eps_h N_i = rho sum_e |e| (sum_{j in e} eps_j + eps_i) / ((dim + 1)(dim + 2)) (P1 products).
+  const auto& eps = fluid_->porosity();
+  const double rho = fluid_->parameters().density;
+  fluid_node_mass_.assign(n_nodes, 0.0);
+  for (int e = 0; e < mesh_->n_simplices(); ++e) {
+    const auto& s = mesh_->simplices()[static_cast<std::size_t>(e)];
+    double sum = 0.0;
+    for (int i : s) sum += eps[static_cast<std::size_t>(i)];
+    const double c = rho * mesh_->measure(e) / ((dim + 1) * (dim + 2));
+    for (int i : s) fluid_node_mass_[static_cast<std::size_t>(i)] += c * (sum + eps[static_cast<std::size_t>(i)]);
+  }
+  auto& u = fluid_->velocity_data();
+  for (std::size_t i = 0; i < n_nodes; ++i)
+    if (fluid_node_mass_[i] > 0.0)
+      for (std::size_t c = 0; c < dim; ++c) u[dim * i + c] += correction_impulse_[dim * i + c] / fluid_node_mass_[i];
 }
 
 template <int dim>
@@ -771,7 +905,29 @@ double CoupledStepper<dim>::max_divergence() const {
 template <int dim>
 CoupledReport CoupledStepper<dim>::step(double dt) {
   if (!(dt > 0.0)) throw Error("the time step must be positive", "CoupledStepper::step");
-  return parameters_.scheme == CouplingScheme::predictor_corrector ? step_predictor_corrector(dt) : step_staggered(dt);
+  const double start = cpu_seconds();
+  grain_seconds_ = fluid_seconds_ = 0.0;
+  CoupledReport report =
+      parameters_.scheme == CouplingScheme::predictor_corrector ? step_predictor_corrector(dt) : step_staggered(dt);
+  report.grain_seconds = grain_seconds_;
+  report.coupling_seconds = cpu_seconds() - start - grain_seconds_ - fluid_seconds_;
+  return report;
+}
+
+template <int dim>
+grains::StepReport CoupledStepper<dim>::step_grains(double dt) {
+  const double start = cpu_seconds();
+  grains::StepReport report = grains_->step(dt);
+  grain_seconds_ += cpu_seconds() - start;
+  return report;
+}
+
+template <int dim>
+fluid::StepReport CoupledStepper<dim>::step_fluid(double dt) {
+  const double start = cpu_seconds();
+  fluid::StepReport report = fluid_->step(dt);
+  fluid_seconds_ += cpu_seconds() - start;
+  return report;
 }
 
 template <int dim>
@@ -789,10 +945,13 @@ CoupledReport CoupledStepper<dim>::step_staggered(double dt) {
   porosity_step(report);  // (a)
   drag_step(report);      // (b)
   pressure_coupling_step(dt, 1.0);
-  report.fluid = fluid_->step(dt);  // (c)
+  report.fluid = step_fluid(dt);  // (c)
   if (parameters_.compute_divergence) report.max_divergence = max_divergence();
-  force_step(dt, report);             // (d)
-  report.grains = grains_->step(dt);  // (e)
+  force_step(dt, report);  // (d)
+  const bool exact = parameters_.exact_momentum;  // the constructor refused the cases it does not cover
+  if (exact) body_velocity_start_.assign(grains_->bodies.v.begin(), grains_->bodies.v.end());
+  report.grains = step_grains(dt);  // (e)
+  if (exact) give_backward_euler_impulse(dt);
   if (!parameters_.implicit_grain_drag)
     // Explicit drag held over the sub-steps: error factor 1 - beta dt / m per coupling step.
     for (double a : implicit_factor_)
@@ -827,7 +986,7 @@ CoupledReport CoupledStepper<dim>::step_predictor_corrector(double dt) {
     grains_->save(saved);
     grains_start_ = std::move(saved).str();
   }
-  report.grains_predictor = grains_->step(dt);  // (P2) predicted x*, v*
+  report.grains_predictor = step_grains(dt);  // (P2) predicted x*, v*
   // (C1) The fluid step sees the predicted grains: porosity and solid flux at x*, v*; the drag
   // coefficient from the mid-step slip u^n(x*) - (v^n + v*)/2, and the fluid's implicit drag
   // towards (v^n + v*)/2.
@@ -841,7 +1000,7 @@ CoupledReport CoupledStepper<dim>::step_predictor_corrector(double dt) {
   // The fluid sees v*, predicted with F_p^n; the corrected grains' velocity depends on p^{n+1} through
   // (dt / m) F_p^{n+1} / (2 (1 + a/2)): the pressure coupling's weight is theta = 1/2.
   pressure_coupling_step(dt, 0.5);
-  report.fluid = fluid_->step(dt);
+  report.fluid = step_fluid(dt);
   if (parameters_.compute_divergence) report.max_divergence = max_divergence();
   // (C2) Back to x^n, v^n; the held force is the trapezoidal mean of the start's and the new fluid's
   // (pressure force and fluid velocity at the grain), the drag implicit with weight 1/2:
@@ -869,7 +1028,7 @@ CoupledReport CoupledStepper<dim>::step_predictor_corrector(double dt) {
     grains_->load(saved);
   }
   hold_forces(dt, 0.5, x_start_, report);
-  report.grains = grains_->step(dt);
+  report.grains = step_grains(dt);
   for (double a : implicit_factor_) {
     if (parameters_.implicit_grain_drag && a > 2.0) ++report.n_trapezoid_oscillating;
     // Explicit trapezoidal drag (held = the mean force): factor 1 - a per step as the staggered one.

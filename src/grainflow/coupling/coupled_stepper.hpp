@@ -27,8 +27,9 @@
 //      int gamma_h (v_d,h - u_h) N with gamma and v_d interpolated separately, v_d = 0 on the ring of
 //      nodes around a lone grain's element pulled them towards rest, and the fluid received 50-78% of
 //      the drag: fixed 2026-12-13.) The grain side's backward Euler (d) adds -beta (v^{n+1} - v^n),
-//      which the fluid (given v^n) does not see: a gap that telescopes over the steps (docs/coupling.md).
-//      Stiff drag does not limit dt on the fluid side.
+//      which the fluid (given v^n) does not see: a gap that telescopes over the steps (docs/coupling.md),
+//      unless CoupledParameters::exact_momentum gives it to the fluid after the grain step ("Exact
+//      momentum" below). Stiff drag does not limit dt on the fluid side.
 //  (c) fluid step(dt) -> (u^{n+1}, p^{n+1}).
 //  (d) per grain: F_p = -V_g grad p^{n+1} (P1 gradient in its element; model A: buoyancy comes through
 //      grad p, not added separately) and F_d = beta_g (u^{n+1}(x_g) - v_g^n).
@@ -128,22 +129,45 @@
 // grain wider than the elements added its own pressure drag on top of the law's, K_h/K up to 1.12),
 // its pressure force is -V_g times the pressure gradient averaged over the shell (its own disturbance,
 // a harmonic dipole, averages to zero there: the ambient gradient), it has no penalisation, no torque
-// from the fluid and no kappa (its volume is not in the solid flux), at every d / h. Rule: the shell
-// law's weight sigma = sigma_dilute sigma_inside blends it with the default model: sigma_dilute = 1
+// from the fluid and no kappa (its volume is not in the solid flux). Rule: the shell law's weight
+// sigma = sigma_scale sigma_dilute sigma_inside blends it with the default model. sigma_scale, in d / h
+// (coupled_stepper.cpp, shell_scale_weight): exactly 0 for h >= 3 d (unresolved runs are the default
+// model's bit for bit), 1 - (1 - t)^2, t = (d/h - 1/3) / (1/3), up to d/h = 2/3, 1 up to d/h = 3, then
+// linear to 0 at d/h = 4 (the resolved penalisation alone); in that hand-over the penalisation's
+// weight is geometric in the penalty, (1 - w0) s p_min^(1 - s), s = 1 - sigma_scale, p_min = h^2 /
+// (C a^2), the shell law taking the rest (a linear weight saturates: the penalty holds the fluid at a
+// few per cent of its weight, a 5% step). sigma_dilute = 1
 // while the neighbours' solid fraction at the grain's nodes (share-weighted, its own volume excluded)
 // is at most 0.05, 0 from 0.10 (in a bed the neighbours screen the disturbance and 1 / (6 pi mu r) is
 // wrong), linear between; sigma_inside = 1 with the whole shell inside the mesh, 0 with 90% of it,
 // linear between (a point outside counts as fluid at rest, as at a fixed wall; periodic images are
-// not followed). A blended grain gets sigma of the shell law's beta, E and pressure force, and the
-// default model's parts weighted 1 - sigma: its volume (1 - sigma) w0 V_g in the porosity, the law
-// weighted (1 - sigma) w0, the penalisation (1 - sigma)(1 - w0) (w0 the element-size weight): law_weight
-// w = sigma + (1 - sigma) w0. Counted in CoupledReport::n_shell_sampled (sigma > 0); sigma per grain in
-// shell_law_weight(). Measured (docs/coupling.md): the drag continuous across the dilute blend; at a
-// wall +5% in the first step of the blend (the penalisation's blockage saturates at a small weight).
-// Off by default: it engages at every d / h (also h > 3 d and resolved sizes). It is refused in 2D
-// (Stokes' paradox: no such relation for a cylinder).
+// not followed). The dilute and inside weights blend linearly: with k = sigma_dilute sigma_inside the
+// grain gets k times the d/h blend above and 1 - k of the default model: shell law's share (its beta,
+// E and pressure force) sigma_eff = k (1 - (1 - sigma_scale) w0 - P), P = (1 - w0) s p_min^(1 - s), the
+// law's w - sigma_eff = (1 - k sigma_scale) w0 with law_weight w = 1 - k P - (1 - k)(1 - w0), the
+// penalisation's 1 - w; its volume (w - sigma_eff) V_g in the porosity (w0 the element-size weight).
+// Counted in CoupledReport::n_shell_sampled (sigma_eff > 0); sigma_eff per grain in shell_law_weight().
+// Measured (docs/coupling.md, "The shell law across the scales"): the drag continuous across both
+// ramps in d/h and the dilute blend; at a wall +5% in the first step of the blend (the penalisation's
+// blockage saturates at a small weight; not fixed). It is refused in 2D (Stokes' paradox: no such
+// relation for a cylinder).
 // Resolved grains need the fluid's symmetric stress (fluid::Parameters::symmetric_stress) for their
 // torque: with div(eps mu grad u) the torque on a spun disk came out at 0.69 of the exact one.
+//
+// Exact momentum (CoupledParameters::exact_momentum, staggered only, off by default; docs/coupling.md
+// "How momentum is exchanged"): after the grains' sub-steps each unresolved law grain q (w = 1, no shell
+// law, not fixed) hands the fluid dt beta_q (v_b^{n+1} - v_b^n), through its node shares, as a velocity
+// change of the nodes with the fluid's mass weights int rho eps_h N_i, and its pressure force is the
+// adjoint of the fluid's pressure rows, -V_g sum_i s_gi G_i with G_i = int N_i grad p_h / V_i (instead of
+// -V_g grad p in its element): then the fluid's discrete momentum change plus the grains' is zero to
+// round-off every step in a periodic box, with any sub-steps and contacts, for grains whose node shares
+// stay off periodic image nodes and velocity-condition nodes (give_backward_euler_impulse; tests/coupling/
+// test_momentum.cpp). Refused with the predictor-corrector, explicit grain drag, a steady fluid or BDF2.
+// It stays stable (it moves momentum, it adds none) but the slip of a stiffly coupled pair then decays
+// by (1 + A a)/((1 + A)(1 + a)) per step instead of 1/((1 + A)(1 + a)) (a = beta dt / m, A = beta dt /
+// m_fluid of the grain's nodes): each side is implicit only in its own velocity, so an exact exchange
+// needs the fluid solve to contain the grains' response to u^{n+1} (a rank-one block per free grain; for
+// grains held by contacts, the contact solve): not written, hence off by default.
 //
 // Schemes (CoupledParameters::scheme; docs/coupling.md):
 // - staggered (default): (a)-(e) above; backward Euler in the drag, first order, L-stable.
@@ -199,12 +223,22 @@ struct CoupledParameters {
   // volume (h: the grain's local element size). It must make the Brinkman layer sqrt(mu / gamma) much
   // thinner than an element; it has no effect on grains with d <= h.
   double resolved_penalty = 1000.0;
-  // Shell-sampled Stokes law (file comment, "Shell-sampled drag"; 3D only, off by default): a dilute
-  // grain's law sees the fluid velocity averaged over a sphere of radius r = max(2a, a + h) around it,
-  // corrected by the exact Stokes relation for that average, instead of its share-averaged velocity;
-  // such a grain gets no penalisation whatever d / h. Blended with the default model where the
-  // neighbours' solid fraction goes from 0.05 to 0.10 or the shell leaves the mesh.
+  // Shell-sampled Stokes law (file comment, "Shell-sampled drag"; 3D only, off by default here; the
+  // case key's default is on in 3D): a dilute grain's law sees the fluid velocity averaged over a sphere
+  // of radius r = max(2a, a + h) around it, corrected by the exact Stokes relation for that average,
+  // instead of its share-averaged velocity, weighted in d / h (0 for h >= 3 d and d >= 4 h, 1 from
+  // d/h = 2/3 to 3); blended with the default model where the neighbours' solid fraction goes from
+  // 0.05 to 0.10 or the shell leaves the mesh.
   bool shell_sampled_drag = false;
+  // Exact momentum exchange per step (staggered scheme, unresolved law grains; file comment, "Exact
+  // momentum"; docs/coupling.md): after the grains' sub-steps the fluid is given the impulse
+  // dt beta (v^{n+1} - v^n) that the grain side's backward Euler took and the fluid (given v^n) did not,
+  // and the law grains' pressure force is the adjoint of the fluid's pressure term, so that fluid +
+  // grains conserve momentum to round-off every step (periodic box, grains' node shares off image and
+  // wall nodes). Off by default: it is stable but
+  // the fluid-grain slip then decays only by (1 + A a)/((1 + A)(1 + a)) per step (a = beta dt / m,
+  // A = beta dt / m_fluid), i.e. stiff drag limits the step's accuracy again.
+  bool exact_momentum = false;
 };
 
 struct CoupledReport {
@@ -235,6 +269,10 @@ struct CoupledReport {
   // default model (sigma > 0; the others: neighbours' solid fraction of 0.10 or more, or less than 90%
   // of the shell inside the mesh).
   int n_shell_sampled = 0;
+  // CPU time of the step (process CPU, all threads) [s]: the grains' sub-steps (both grain steps of the
+  // predictor-corrector) and the stepper's own work (porosity, drag, forces: the step less the fluid's
+  // step and the grains'); bench/coupling reports the split.
+  double grain_seconds = 0.0, coupling_seconds = 0.0;
 };
 
 template <int dim>
@@ -278,6 +316,9 @@ class CoupledStepper {
   // shell_sampled_drag only: per grain, the shell law's weight sigma in its drag (1: the shell law
   // alone; 0: the default model; file comment, "Shell-sampled drag").
   const std::vector<double>& shell_law_weight() const { return shell_blend_; }
+  // Per grain, its local element size h (file comment, "From the unresolved to the resolved scale"), on
+  // which the weights in d / h depend; 0 outside the mesh.
+  const std::vector<double>& element_size() const { return element_size_; }
   const CoupledParameters& parameters() const { return parameters_; }
 
   // P1 interpolation of a node-major field with `nc` components at x (hint: element, updated); false
@@ -312,11 +353,19 @@ class CoupledStepper {
   // bodies.force / torque from the per-grain force_ (drag evaluated with v^n) and beta_, with the
   // drag implicit with weight theta (1: backward Euler, 1/2: trapezoidal); lever arms from `centres`.
   void hold_forces(double dt, double theta, const std::vector<Point>& centres, CoupledReport& report);
+  // The grains' and the fluid's steps, timed (CoupledReport::grain_seconds, coupling_seconds).
+  grains::StepReport step_grains(double dt);
+  fluid::StepReport step_fluid(double dt);
+  double grain_seconds_ = 0.0, fluid_seconds_ = 0.0;
   CoupledReport step_staggered(double dt);
   CoupledReport step_predictor_corrector(double dt);
   double max_divergence() const;
-  // Gradients of the P1 basis functions of element e (rows: local vertex).
-  std::array<Point, dim + 1> basis_gradients(int e) const;
+  // Gradients of the P1 basis functions of element e (rows: local vertex), computed once for the mesh
+  // by the constructor.
+  const std::array<Point, dim + 1>& basis_gradients(int e) const {
+    return basis_gradients_[static_cast<std::size_t>(e)];
+  }
+  std::vector<std::array<Point, dim + 1>> basis_gradients_;
 
   grains::GrainSystem<dim>* grains_;
   fluid::Solver<dim>* fluid_;
@@ -362,6 +411,15 @@ class CoupledStepper {
   std::vector<double> shell_weight_, shell_radius_, own_fraction_;
   std::vector<double> shell_blend_;  // per grain: the shell law's weight sigma (0: the default model)
   std::vector<Point> shell_explicit_, drag_solid_velocity_;
+  // exact_momentum (file comment): the bodies' velocities before the grain step, and the nodal impulse
+  // and fluid mass int rho eps N_i of the correction.
+  void give_backward_euler_impulse(double dt);
+  std::vector<Point> body_velocity_start_;
+  std::vector<double> correction_impulse_, fluid_node_mass_, nodal_pressure_gradient_;
+  // Per-step scratch kept between steps (no allocation per step): per body the sums of hold_forces and
+  // pressure_coupling_step, per grain the inner fluid's torque of force_step.
+  std::vector<double> beta_body_, rotation_body_, added_mass_body_;
+  std::vector<Spin> inner_torque_;
 };
 
 extern template class CoupledStepper<2>;

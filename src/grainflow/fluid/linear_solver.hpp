@@ -131,7 +131,9 @@ class StepIntervals {
   }
   double longest() const { return longest_; }
   // How long a failed rank waits for the others: floor_seconds, or twice the longest interval.
-  double wait_seconds(double floor_seconds) const { return floor_seconds > 2.0 * longest_ ? floor_seconds : 2.0 * longest_; }
+  double wait_seconds(double floor_seconds) const {
+    return floor_seconds > 2.0 * longest_ ? floor_seconds : 2.0 * longest_;
+  }
 
  private:
   double last_ = -1.0, longest_ = 0.0;

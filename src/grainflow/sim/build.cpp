@@ -223,6 +223,7 @@ grains::SolverParameters solver_parameters(const ContactCase& contact) {
   p.network_solver = contact.solver == "apgd";
   p.allowed_overlap = contact.allowed_overlap;
   p.rest_tolerance = contact.rest_tolerance;
+  p.relaxation = contact.relaxation;
   return p;
 }
 

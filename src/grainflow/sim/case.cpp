@@ -52,6 +52,11 @@ void ContactCase::describe(config::Visitor& v) {
                   "(else below the tolerance); "
                   "what brings a pile exactly to rest (used when allowed_overlap > 0)",
            .min = 0, .min_exclusive = true, .max = 1});
+  v.value("relaxation", relaxation,
+          {.doc = "over-relaxation factor w of the Gauss-Seidel normal updates (projected SOR; the last sweeps and "
+                  "sub-steps that start at rest are plain); 1 = plain sweeps; 1.5 needs 1.29 times fewer sweeps (1.18 "
+                  "times less CPU) on the settling benchmark, 1.7 and above converge far slower (docs/performance.md)",
+           .min = 0, .min_exclusive = true, .max = 1.8});
 }
 
 void MaterialCase::describe(config::Visitor& v) {
@@ -141,11 +146,14 @@ void CouplingCase::describe(config::Visitor& v) {
                   "explicitly, which blows up dense grains in a liquid (the added-mass instability; "
                   "docs/coupling.md)"});
   v.value("shell_sampled_drag", shell_sampled_drag,
-          {.doc = "3D only: a dilute grain (neighbours' solid fraction at most 0.05) gets its drag law from the "
+          {.doc = "3D (ignored in 2D, Stokes' paradox: there is no shell relation for a cylinder): a dilute grain "
+                  "(neighbours' solid fraction at most 0.05) of the semi-resolved scale gets its drag law from the "
                   "fluid velocity averaged over a shell of radius max(2a, a + h) with Stokes' shell correction "
-                  "1 / (1 - a/r), as a point force at every d/h (no penalisation), blended with the default model "
-                  "as the neighbours' solid fraction goes from 0.05 to 0.10 or the shell leaves the mesh; false: the "
-                  "default model (docs/coupling.md, \"The semi-resolved range\")"});
+                  "1 / (1 - a/r), as a point force; its weight in d/h is 0 for h >= 3 d (the unresolved model "
+                  "unchanged), 1 from d/h = 2/3 to 3, 0 from d/h = 4 (the resolved penalisation), and it is "
+                  "blended with the default model as the neighbours' solid fraction goes from 0.05 to 0.10 or the "
+                  "shell leaves the mesh; false: the default model at every d/h (docs/coupling.md, \"The shell "
+                  "law across the scales\")"});
   v.choice("scheme", scheme, {"staggered", "predictor_corrector"},
            {.doc = "time coupling of grains and fluid: staggered (the grains step once in the fluid force of the "
                    "new fluid state) or predictor_corrector (MigFlow's: a predicted grain step, the fluid, then "

@@ -35,6 +35,7 @@ struct ContactCase {
   std::string solver = "gauss-seidel";  // "apgd": + the whole-network accelerator (SolverParameters::network_solver)
   double allowed_overlap = 0.5;  // SolverParameters::allowed_overlap, relative to the tolerance [-]
   double rest_tolerance = 0.1;   // SolverParameters::rest_tolerance, relative to the tolerance [-]
+  double relaxation = 1.0;      // SolverParameters::relaxation: over-relaxation of the normal updates [-]
   void describe(config::Visitor& v);
 };
 
@@ -96,7 +97,7 @@ struct CouplingCase {
   bool implicit_pressure = true;    // grains' response to the pressure change inside the fluid solve
   std::string scheme = "staggered";  // staggered | predictor_corrector
   double resolved_penalty = 1000.0;  // penalisation of grains wider than their elements, x mu / h^2 [-]
-  bool shell_sampled_drag = false;   // dilute 3D grains: the Stokes law sampled on a shell (off: unchanged)
+  bool shell_sampled_drag = true;    // dilute 3D grains at d/h 1/3-4: the Stokes law sampled on a shell (2D: off)
   void describe(config::Visitor& v);
 };
 

@@ -300,8 +300,11 @@ class CoupledRun final : public RunModel {
   }
 
   void make_stepper() {
-    stepper_ = std::make_unique<coupling::CoupledStepper<dim>>(system_, fluid_->solver(), fluid_->mesh(),
-                                                               coupled_parameters(case_.coupling));
+    coupling::CoupledParameters parameters = coupled_parameters(case_.coupling);
+    // coupling.shell_sampled_drag is a 3D model (its key's doc): ignored in 2D, where its default would
+    // otherwise be refused.
+    if (dim == 2) parameters.shell_sampled_drag = false;
+    stepper_ = std::make_unique<coupling::CoupledStepper<dim>>(system_, fluid_->solver(), fluid_->mesh(), parameters);
   }
 
   void warn_clamps(int n, double largest, double t) {
