@@ -148,6 +148,7 @@ struct StepReport {
   double max_overlap = 0.0;    // largest geometric overlap max(0, -g) seen at detection [m]
   bool converged = true;       // false if a sub-step did not converge even after max_halvings
   int n_halvings = 0;          // sub-step halvings done
+  int n_rest_accepted = 0;     // sub-steps at rest accepted on the ordinary test, the resting one not met
   long n_network_iterations = 0;  // passes of the whole-network accelerator (included in n_iterations)
 };
 

@@ -965,6 +965,16 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
     converged = true;
     break;
   }
+  // The resting test is an accuracy asked beyond the tolerance (what brings a pile exactly to rest),
+  // not a condition of the step: a solve at rest whose last, plain sweep meets the ordinary test is
+  // accepted. Halving its sub-step would not help it (the sweeps it needs do not fall with h) and
+  // asks every overlap past the slop to be corrected twice as fast per halving: at
+  // rest_tolerance = 1e-4, 14 halvings turned 0.4 um excesses into 36 m/s (docs/coupling.md, "A
+  // packed bed at rest").
+  if (!converged && at_rest_ && slop > 0.0 && relax == 1.0 && max_pen < tolerance && max_rest_gap < tolerance) {
+    converged = true;
+    ++report.n_rest_accepted;
+  }
   report.n_iterations += it;
   report.n_contact_updates += n_updates;
   residual = std::max({max_pen, max_rest_gap, 0.0});
