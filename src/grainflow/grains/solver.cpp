@@ -897,8 +897,10 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
       omega[b] -= ii[b] * D::cross_to_spin(contacts_.rb[c], dpw);
     }
   };
+  bool last_sweep_checked = true;  // the state is the one the last sweep's test read (no mixing, no phase since)
   while (it < parameters.max_iterations) {
     ++it;
+    last_sweep_checked = true;
     max_pen = 0.0;
     max_rest = 0.0;
     max_rest_gap = 0.0;
@@ -933,7 +935,10 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
       // every second sweep (Pratapa, Suryanarayana & Pask 2016, J. Comput. Phys. 306): half the
       // mixing cost, which is about that of a sweep, for a few more sweeps (first 0.1 s of
       // bench_grains_settle: 59 s of CPU plain, 50 s mixing every sweep, 41 s every second one)
-      if (mixing && (it - parameters.anderson_delay) % 2 == 0) anderson_mix();
+      if (mixing && (it - parameters.anderson_delay) % 2 == 0) {
+        anderson_mix();
+        last_sweep_checked = false;
+      }
       // The phase's passes are bounded so that a plain, checked sweep is left in the budget (the last
       // iteration's backtracking can pass the bound by a few passes, only at the very end of a budget).
       const int network_budget = std::min(parameters.network_iterations, parameters.max_iterations - it - 1);
@@ -950,6 +955,7 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
         contacts_.gap.swap(contacts_.target_gap);
         it += r.passes;
         n_updates += r.updates;
+        last_sweep_checked = false;
         report.n_network_iterations += r.passes;
         if (skip_open) std::fill(wake_.begin(), wake_.end(), always);  // velocities moved: sweep all again
         next_network = it + parameters.network_delay;
@@ -971,7 +977,8 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
   // asks every overlap past the slop to be corrected twice as fast per halving: at
   // rest_tolerance = 1e-4, 14 halvings turned 0.4 um excesses into 36 m/s (docs/coupling.md, "A
   // packed bed at rest").
-  if (!converged && at_rest_ && slop > 0.0 && relax == 1.0 && max_pen < tolerance && max_rest_gap < tolerance) {
+  if (!converged && at_rest_ && slop > 0.0 && relax == 1.0 && last_sweep_checked && max_pen < tolerance &&
+      max_rest_gap < tolerance) {
     converged = true;
     ++report.n_rest_accepted;
   }
