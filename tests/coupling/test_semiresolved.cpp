@@ -145,6 +145,13 @@ struct ArrayResult {
   CoupledReport report;
 };
 
+// The cube [0, L]^3 periodic in all three directions (periodic_cube's boundary names).
+void set_triply_periodic(fluid::Solver<3>& fluid, double L) {
+  fluid.set_periodic("left", "right", Vec3(L, 0, 0));
+  fluid.set_periodic("bottom", "top", Vec3(0, L, 0));
+  fluid.set_periodic("back", "front", Vec3(0, 0, L));
+}
+
 // The sphere (d = 1) fixed in the periodic cube of side 16 d, with the mesh size s (gmsh's) within
 // a + 2 s of the refinement's centre, growing by 0.3 per unit distance to 2 d (L/8). The sphere sits
 // at the refinement's centre moved by offset * s (same mesh for every offset). The far-field mesh
@@ -173,9 +180,7 @@ ArrayResult flow_past_array_on(const mesh::Mesh<3>& mesh, double s, const Vec3& 
   fp.steady = true;
   fp.symmetric_stress = true;
   fluid::Solver<3> fluid(mesh, fp);
-  fluid.set_periodic("left", "right", Vec3(L, 0, 0));
-  fluid.set_periodic("bottom", "top", Vec3(0, L, 0));
-  fluid.set_periodic("back", "front", Vec3(0, 0, L));
+  set_triply_periodic(fluid, L);
   fluid.set_body_force([G](const Vec3&, double) { return Vec3(G, 0.0, 0.0); });
 
   grains::GrainSystem<3> grains;
@@ -490,9 +495,7 @@ TEST(SemiResolved, ShellSampledLawOnlyForDiluteGrains) {
     fp.stokes = true;
     fp.steady = true;
     fluid::Solver<3> fluid(mesh, fp);
-    fluid.set_periodic("left", "right", Vec3(L, 0, 0));
-    fluid.set_periodic("bottom", "top", Vec3(0, L, 0));
-    fluid.set_periodic("back", "front", Vec3(0, 0, L));
+    set_triply_periodic(fluid, L);
     fluid.set_body_force([](const Vec3&, double) { return Vec3(1.0, 0.0, 0.0); });
     grains::GrainSystem<3> grains;
     for (int i = -1; i <= 1; ++i)
@@ -556,9 +559,7 @@ SettlingResult settling_in_periodic_cube(double s, double dt, int steps, const c
   fp.stokes = true;
   fp.symmetric_stress = true;
   fluid::Solver<3> fluid(mesh, fp);
-  fluid.set_periodic("left", "right", Vec3(L, 0, 0));
-  fluid.set_periodic("bottom", "top", Vec3(0, L, 0));
-  fluid.set_periodic("back", "front", Vec3(0, 0, L));
+  set_triply_periodic(fluid, L);
   const double back_flow = weight / (L * L * L);
   fluid.set_body_force([back_flow](const Vec3&, double) { return Vec3(0.0, 0.0, back_flow); });
 
@@ -727,9 +728,7 @@ SpheresResult flow_past_spheres(double s, const std::vector<Vec3>& positions, do
   fp.steady = true;
   fp.symmetric_stress = true;
   fluid::Solver<3> fluid(mesh, fp);
-  fluid.set_periodic("left", "right", Vec3(L, 0, 0));
-  fluid.set_periodic("bottom", "top", Vec3(0, L, 0));
-  fluid.set_periodic("back", "front", Vec3(0, 0, L));
+  set_triply_periodic(fluid, L);
   fluid.set_body_force([G](const Vec3&, double) { return Vec3(G, 0.0, 0.0); });
   grains::GrainSystem<3> grains;
   for (const Vec3& x : positions) grains.set_fixed(grains.add_grain(centre + x, a, 2.0, 0), true);
