@@ -84,8 +84,9 @@ TYPED_TEST(HalvingTest, PileTouchingAMovingWallIsNotAtRest) {
   using Vec = typename Dim<dim>::Vec;
   const double r = 0.01, dt = 1e-3;
   const int nx = 4, nz = 5, ny = dim == 3 ? nx : 1;
-  auto accepted_at_rest = [&](double belt_speed) {
+  auto accepted_at_rest = [&](double belt_speed, double worklist) {
     GrainSystem<dim> s;
+    s.parameters.worklist = worklist;
     s.gravity = test::up<dim>(-9.81);
     s.set_n_materials(2);
     s.set_friction(0, 0, 0.5);
@@ -119,12 +120,16 @@ TYPED_TEST(HalvingTest, PileTouchingAMovingWallIsNotAtRest) {
     }
     return accepted;
   };
-  const int still = accepted_at_rest(0.0);
-  const int moving = accepted_at_rest(1e-3);
-  EXPECT_GT(still, 0) << "the resting test was always met: the set-up does not reach the rule";
-  EXPECT_EQ(moving, 0);
-  std::printf("%dD: solves accepted at rest in 50 steps: %d with the belt still, %d with it moving\n", dim, still,
-              moving);
+  // the same with worklist sweeps (their budget ends on a full sweep, which the rule needs)
+  for (const double worklist : {0.0, 0.5}) {
+    SCOPED_TRACE("worklist " + std::to_string(worklist));
+    const int still = accepted_at_rest(0.0, worklist);
+    const int moving = accepted_at_rest(1e-3, worklist);
+    EXPECT_GT(still, 0) << "the resting test was always met: the set-up does not reach the rule";
+    EXPECT_EQ(moving, 0);
+    std::printf("%dD, worklist %.1f: solves accepted at rest in 50 steps: %d with the belt still, %d with it moving\n",
+                dim, worklist, still, moving);
+  }
 }
 
 // Open gaps keep the halved sub-step's kinematics (g + h u_n >= 0 over the h actually taken): a disk

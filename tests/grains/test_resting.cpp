@@ -162,31 +162,38 @@ TYPED_TEST(RestingContactsTest, KineticEnergyNeverIncreasesInClosedBox) {
 // more sweeps to reach the floor): every step converges (halved only where the ordinary test fails),
 // within the tolerance, some solves are accepted on the ordinary test, and the pile does not move by
 // more than the allowed overlap per contact below a grain (5 per column). Without the rule: 64
-// halvings instead of 37, and unconverged steps (measured 2026-12-13).
+// halvings instead of 37, and unconverged steps (measured 2026-12-13). The same with worklist sweeps
+// (contact.worklist = 0.5): their budget ends on a full sweep, without which the rule never applied
+// (the last sweep was a partial one: 6 halvings per sub-step, then unconverged; found 2026-12-14).
 TYPED_TEST(RestingContactsTest, UnmetRestingTestAtRestIsAcceptedOnTheOrdinaryTest) {
   constexpr int dim = TypeParam::value;
   using Vec = typename Dim<dim>::Vec;
   const double r = 0.01, dt = 1e-3;
-  int box = -1;
-  GrainSystem<dim> s = touching_lattice<dim>(4, 5, r, box);
-  const double tol = s.parameters.tolerance_relative * r;
-  for (int k = 0; k < 300; ++k) ASSERT_TRUE(s.step(dt).converged);
-  const std::vector<Vec> x_rest = s.bodies.x;
-  s.gravity *= 1.001;
-  s.parameters.rest_tolerance = 1e-9;
-  s.parameters.max_iterations = 3;
-  int accepted = 0, halvings = 0;
-  for (int k = 0; k < 50; ++k) {
-    const StepReport rep = s.step(dt);
-    EXPECT_TRUE(rep.converged) << "step " << k;
-    halvings += rep.n_halvings;
-    EXPECT_LT(rep.max_interpenetration, tol) << "step " << k;
-    accepted += rep.n_rest_accepted;
+  for (const double worklist : {0.0, 0.5}) {
+    SCOPED_TRACE("worklist " + std::to_string(worklist));
+    int box = -1;
+    GrainSystem<dim> s = touching_lattice<dim>(4, 5, r, box);
+    s.parameters.worklist = worklist;
+    const double tol = s.parameters.tolerance_relative * r;
+    for (int k = 0; k < 300; ++k) ASSERT_TRUE(s.step(dt).converged);
+    const std::vector<Vec> x_rest = s.bodies.x;
+    s.gravity *= 1.001;
+    s.parameters.rest_tolerance = 1e-9;
+    s.parameters.max_iterations = 3;
+    int accepted = 0, halvings = 0;
+    for (int k = 0; k < 50; ++k) {
+      const StepReport rep = s.step(dt);
+      EXPECT_TRUE(rep.converged) << "step " << k;
+      halvings += rep.n_halvings;
+      EXPECT_LT(rep.max_interpenetration, tol) << "step " << k;
+      accepted += rep.n_rest_accepted;
+    }
+    EXPECT_GT(accepted, 0) << "the resting test was always met: the test does not reach the rule";
+    double moved = 0;
+    for (std::size_t b = 0; b < s.n_bodies(); ++b) moved = std::max(moved, (s.bodies.x[b] - x_rest[b]).norm());
+    EXPECT_LT(moved, 5 * s.parameters.allowed_overlap * tol);
+    std::printf("%dD, worklist %.1f: %d sub-steps at rest accepted on the ordinary test, %d halvings in 50 steps, "
+                "moved %.3g m\n",
+                dim, worklist, accepted, halvings, moved);
   }
-  EXPECT_GT(accepted, 0) << "the resting test was always met: the test does not reach the rule";
-  double moved = 0;
-  for (std::size_t b = 0; b < s.n_bodies(); ++b) moved = std::max(moved, (s.bodies.x[b] - x_rest[b]).norm());
-  EXPECT_LT(moved, 5 * s.parameters.allowed_overlap * tol);
-  std::printf("%dD: %d sub-steps at rest accepted on the ordinary test, %d halvings in 50 steps, moved %.3g m\n", dim,
-              accepted, halvings, moved);
 }

@@ -49,3 +49,21 @@ TEST(Case, DefaultsAreUsable) {
   EXPECT_EQ(c.gravity_vector(), (std::vector<double>{0, 0, -9.81}));
   EXPECT_GT(c.time.dt, 0);
 }
+
+// boundaries[i].motion_end must come after motion_start (0: never): checked while the file is read,
+// so the error names the file, the line of motion_end and the key; a --set value is named as such.
+TEST(Case, MotionEndNotAfterItsStartIsAnErrorAtItsLine) {
+  const std::string gate = "dim = 2\n[[boundaries]]\nname = \"gate\"\nshape = \"polyline\"\npoints = [0, 0, 0, 1]\n"
+                           "velocity = [0, 1]\nmotion_start = 0.5\n";
+  const std::string before = error_of(gate + "motion_end = 0.3\n");
+  EXPECT_NE(before.find("case.toml:8"), std::string::npos) << before;
+  EXPECT_NE(before.find("boundaries[0].motion_end"), std::string::npos) << before;
+  EXPECT_NE(before.find("not later than motion_start"), std::string::npos) << before;
+  const std::string equal = error_of(gate + "motion_end = 0.5\n");
+  EXPECT_NE(equal.find("case.toml:8"), std::string::npos) << equal;
+  const std::string set = error_of(gate, {"boundaries[0].motion_end=0.2"});
+  EXPECT_NE(set.find("--set boundaries[0].motion_end"), std::string::npos) << set;
+  EXPECT_EQ(error_of(gate + "motion_end = 0.7\n"), "");
+  EXPECT_EQ(error_of(gate + "motion_end = 0\n"), "");  // never
+  EXPECT_EQ(sim::load_case_text(gate, "case.toml").boundaries[0].motion_end, 0.0);  // default: never
+}

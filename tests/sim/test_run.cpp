@@ -1,6 +1,7 @@
 // End-to-end runs through the driver: exact restart, output layout, bad input.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -194,4 +195,23 @@ TEST(Run, RestartWithoutCheckpointIsAClearError) {
   sim::RunSettings s;
   s.output_dir = dir;
   EXPECT_THROW(sim::restart_run(dir, {}, s), Error);
+}
+
+// A gate that lifts from 0.05 s and stops at 0.1234 s (inside a sub-step of the step from 0.122 s),
+// above a pour: restarted from 0.16 s (after the end: the gate at rest in the checkpoint) and from
+// 0.1 s (before it: the end in the checkpoint, version 8), both runs end bit for bit as the straight
+// one; the gate rests where it got to, velocity * (motion_end - motion_start) above where it was.
+TEST(Run, RestartedRunMatchesUninterruptedRunAcrossAMotionEnd) {
+  const std::string gated = std::string(pour_2d) +
+                            "[[boundaries]]\nname = \"gate\"\nshape = \"polyline\"\npoints = [0.05, 0.23, 0.05, 0.3]\n"
+                            "velocity = [0.0, 0.2]\nmotion_start = 0.05\nmotion_end = 0.1234\n";
+  expect_exact_restart(gated.c_str(), "gate_after_end", 0.2, 0.16);
+  expect_exact_restart(gated.c_str(), "gate_before_end", 0.2, 0.1);
+  const std::string a = (scratch_root() / "gate_after_end_straight").string();  // expect_exact_restart's
+  const auto series = io::read_pvd(a + "/boundaries.pvd");
+  ASSERT_FALSE(series.empty());
+  const io::VtkPolyData last = io::read_vtp(io::resolve_pvd_file(a + "/boundaries.pvd", series.back()));
+  double top = 0;
+  for (std::size_t p = 0; p < last.points.size(); ++p) top = std::max(top, last.points[p].y());
+  EXPECT_NEAR(top, 0.3 + 0.2 * (0.1234 - 0.05), 1e-12);  // the box's top is at 0.3, the gate's above it
 }

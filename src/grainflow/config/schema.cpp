@@ -169,6 +169,11 @@ class Parser final : public Visitor {
     }
     x = v;
   }
+  void check(std::string_view key, bool ok, const std::string& what, const std::string& hint) override {
+    if (ok) return;
+    const toml::node* node = table_.get(key);
+    throw Error("key " + join(prefix_, key) + " " + what, node ? location(*node, join(prefix_, key)) : source_, hint);
+  }
   void table(std::string_view key, std::string_view, const std::function<void(Visitor&)>& body) override {
     declared_.insert(std::string(key));
     const toml::node* node = table_.get(key);

@@ -47,6 +47,11 @@ class Visitor {
   // A string restricted to a fixed set of options.
   virtual void choice(std::string_view key, std::string& x, const std::vector<std::string>& options,
                       const Meta& meta) = 0;
+  // A condition tying `key` to keys declared before it in the same table (an end after a start):
+  // the parser, once it has read them, reports a false one as an error at the line of `key`
+  // (`what` follows the key's name); the other visitors ignore it.
+  virtual void check(std::string_view /*key*/, bool /*ok*/, const std::string& /*what*/,
+                     const std::string& /*hint*/) {}
   // A sub-table [key].
   virtual void table(std::string_view key, std::string_view doc, const std::function<void(Visitor&)>& body) = 0;
   // An array of tables [[key]]: resize(n) sizes the container, element(i, v) describes item i,

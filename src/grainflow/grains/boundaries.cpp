@@ -1,6 +1,8 @@
 #include "grainflow/grains/boundaries.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <map>
 
 #include "grainflow/core/error.hpp"
@@ -37,6 +39,8 @@ int Boundaries<dim>::add_tag(const std::string& name, int material) {
   tag_centre.push_back(Vec::Zero());
   tag_reference_centre.push_back(Vec::Zero());
   tag_rotation.push_back(D::identity());
+  tag_motion_end.push_back(std::numeric_limits<double>::infinity());
+  tag_moving_fraction.push_back(1.0);
   tag_force.push_back(Vec::Zero());
   tag_torque.push_back(Spin::Zero());
   return n_tags() - 1;
@@ -61,14 +65,44 @@ void Boundaries<dim>::rebase(int t) {
 }
 
 template <int dim>
-void Boundaries<dim>::set_motion(int t, const Vec& velocity, const Spin& angular_velocity,
-                                 const Vec& centre) {
+void Boundaries<dim>::set_motion(int t, const Vec& velocity, const Spin& angular_velocity, const Vec& centre,
+                                 double end) {
   if (t < 0 || t >= n_tags())
     throw Error("boundary tag id " + std::to_string(t) + " does not exist", "boundaries", "create it with add_tag");
+  if (std::isnan(end))
+    throw Error("the motion's end time is NaN", "boundary tag " + tag_names[t], "give a time, or infinity for none");
   tag_centre[t] = centre;
   rebase(t);
   tag_velocity[t] = velocity;
   tag_angular_velocity[t] = angular_velocity;
+  tag_motion_end[t] = end;
+  tag_moving_fraction[t] = 1.0;
+}
+
+template <int dim>
+void Boundaries<dim>::stop(int t) {
+  tag_velocity[t] = Vec::Zero();
+  tag_angular_velocity[t] = Spin::Zero();
+  tag_motion_end[t] = std::numeric_limits<double>::infinity();
+  tag_moving_fraction[t] = 1.0;
+}
+
+template <int dim>
+double Boundaries<dim>::moving_time(int t, double h) const {
+  const double left = tag_motion_end[t] - time;
+  return left >= h ? h : std::max(left, 0.0);
+}
+
+template <int dim>
+void Boundaries<dim>::begin_substep(double h) {
+  const int nt = n_tags();
+  for (int t = 0; t < nt; ++t) {
+    const double moving = moving_time(t, h);
+    if (moving == 0.0)
+      stop(t);  // its end has come: at rest before the contacts see it
+    else
+      tag_moving_fraction[t] = moving == h ? 1.0 : moving / h;
+  }
 }
 
 template <int dim>
@@ -141,9 +175,13 @@ template <int dim>
 void Boundaries<dim>::advance(double h) {
   const int nt = n_tags();
   for (int t = 0; t < nt; ++t) {
-    tag_centre[t] += h * tag_velocity[t];
-    tag_rotation[t] = compose_rotation(tag_rotation[t], tag_angular_velocity[t], h);
+    // an endless motion moves by h itself (h * V, as before ends existed: the same bits)
+    const double moving = moving_time(t, h);
+    tag_centre[t] += moving * tag_velocity[t];
+    tag_rotation[t] = compose_rotation(tag_rotation[t], tag_angular_velocity[t], moving);
+    if (moving < h) stop(t);  // it ended within this sub-step, where it got to
   }
+  time += h;
   for (std::size_t i = 0; i < points.size(); ++i) {
     const int t = point_tag[i];
     points[i] = tag_centre[t] + D::rotate(tag_rotation[t], reference_points[i] - tag_reference_centre[t]);
@@ -175,12 +213,13 @@ void Boundaries<dim>::save(std::ostream& out) const {
   write_vector(out, tag_centre);
   write_vector(out, tag_reference_centre);
   write_vector(out, tag_rotation);
+  write_vector(out, tag_motion_end);
   write_vector(out, tag_force);
   write_vector(out, tag_torque);
 }
 
 template <int dim>
-void Boundaries<dim>::load(std::istream& in) {
+void Boundaries<dim>::load(std::istream& in, std::uint32_t version) {
   using namespace binary;
   read_vector(in, reference_points);
   read_vector(in, points);
@@ -200,8 +239,18 @@ void Boundaries<dim>::load(std::istream& in) {
   read_vector(in, tag_centre);
   read_vector(in, tag_reference_centre);
   read_vector(in, tag_rotation);
+  if (version >= 8)
+    read_vector(in, tag_motion_end);
+  else
+    tag_motion_end.assign(n, std::numeric_limits<double>::infinity());
   read_vector(in, tag_force);
   read_vector(in, tag_torque);
+  tag_moving_fraction.assign(n, 1.0);  // 1 between steps (begin_substep)
+  if (tag_material.size() != n || tag_velocity.size() != n || tag_angular_velocity.size() != n ||
+      tag_centre.size() != n || tag_reference_centre.size() != n || tag_rotation.size() != n ||
+      tag_motion_end.size() != n || tag_force.size() != n || tag_torque.size() != n)
+    throw Error("checkpoint boundary tags are inconsistent", "grains checkpoint",
+                "the file is corrupt; use the previous one");
 }
 
 template class Boundaries<2>;

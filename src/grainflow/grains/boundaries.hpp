@@ -9,10 +9,17 @@
 // which keeps a rotating drum exactly round however long it turns, and the wall velocity at a point
 // p is V + w x (p - c(t)); the contact kinematics use it, so moving walls drag grains by friction.
 //
+// A motion may end (set_motion's `end`): the tag moves only for the part of a sub-step before the
+// end and is at rest, where it got to, from then on. Over the sub-step that holds the end the
+// contact kinematics see the mean velocity of that sub-step, (t_end - t) / h (V + w x (p - c)), so
+// the displacement the contact law predicts is the one the wall makes; after it, zero.
+//
 // Friction with a tag is the friction table entry (grain material, material of the tag): a tag is
 // given a material id when it is created (default 0).
 #include <array>
+#include <cstdint>
 #include <iosfwd>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -36,8 +43,10 @@ class Boundaries {
   int n_tags() const { return static_cast<int>(tag_names.size()); }
 
   // Prescribed motion of a tag from now on: translation velocity [m/s], angular velocity [rad/s]
-  // (2D: about z; 3D: axis vector) about `centre` (world position now).
-  void set_motion(int tag, const Vec& velocity, const Spin& angular_velocity, const Vec& centre);
+  // (2D: about z; 3D: axis vector) about `centre` (world position now), until the time `end` [s]
+  // (GrainSystem::time; infinity: never), after which the tag is at rest.
+  void set_motion(int tag, const Vec& velocity, const Spin& angular_velocity, const Vec& centre,
+                  double end = std::numeric_limits<double>::infinity());
 
   // Geometry --------------------------------------------------------------------------------------
   // Adds elements from raw arrays: points, and elements as point indices (2D: segments, 3D:
@@ -51,10 +60,16 @@ class Boundaries {
   void add_box(const Vec& lo, const Vec& hi, int tag);
 
   // Time ------------------------------------------------------------------------------------------
-  // Advances every tag's motion by h and recomputes the point positions.
+  // The sub-step of h about to be solved, from `time` on: the velocities velocity_at gives are its
+  // mean ones (a tag whose motion ends within it moves for part of it only; one whose end has come
+  // is at rest from now on). GrainSystem calls it before each sub-step's contact detection.
+  void begin_substep(double h);
+  // Advances every tag's motion by h (only up to its end) and `time` by h, and recomputes the point
+  // positions.
   void advance(double h);
   Vec velocity_at(int tag, const Vec& p) const {
-    return tag_velocity[tag] + D::spin_cross(tag_angular_velocity[tag], p - tag_centre[tag]);
+    return tag_moving_fraction[tag] *
+           (tag_velocity[tag] + D::spin_cross(tag_angular_velocity[tag], p - tag_centre[tag]));
   }
   // Largest wall speed over all points [m/s] (enters the sub-step rule).
   double max_speed() const;
@@ -64,7 +79,12 @@ class Boundaries {
   std::size_t n_triangles() const { return triangles.size(); }
 
   void save(std::ostream& out) const;
-  void load(std::istream& in);
+  // `version`: the grains checkpoint's (before 8: no motion ends, every motion endless).
+  void load(std::istream& in, std::uint32_t version);
+
+  // Time of the positions [s]: GrainSystem::step sets it to its own time at the start of each step
+  // (so it never drifts from it over a run) and advance moves it on by the sub-steps; not saved.
+  double time = 0.0;
 
   // Data (structure of arrays) ---------------------------------------------------------------------
   std::vector<Vec> reference_points;  // X0 [m], position when the tag's motion started
@@ -82,6 +102,10 @@ class Boundaries {
   std::vector<Vec> tag_centre;             // c(t) [m], rotation centre now
   std::vector<Vec> tag_reference_centre;   // c0 [m], when the motion started
   std::vector<Orientation> tag_rotation;   // R(t) since the motion started
+  std::vector<double> tag_motion_end;      // [s] time at which the motion ends (infinity: never)
+  // Part of the coming sub-step for which the tag moves (begin_substep): 1, or (t_end - t) / h in
+  // the sub-step of its end; not saved (1 between steps).
+  std::vector<double> tag_moving_fraction;
   // Outputs of the last GrainSystem::step: mean force [N] and torque [N m] (about tag_centre)
   // received by each tag over that step, from the contact impulses / step.
   std::vector<Vec> tag_force;
@@ -89,6 +113,9 @@ class Boundaries {
 
  private:
   void rebase(int tag);
+  void stop(int tag);
+  // The time for which tag t moves in a sub-step of h from `time` (h, or less in the sub-step of its end).
+  double moving_time(int t, double h) const;
 };
 
 }  // namespace grainflow::grains

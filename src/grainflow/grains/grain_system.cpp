@@ -41,8 +41,8 @@ constexpr std::uint64_t checkpoint_magic = 0x67666C6F67726E31ULL;  // "gflogrn1"
 // 2: solver parameters field by field; 3: + relaxation, relaxation_delay; 4: + anderson_depth, anderson_delay;
 // 5: + network_solver, network_delay, network_iterations; 6: + allowed_overlap, rest_tolerance, rest_speed (a
 // version 5 checkpoint is read with the law it was written with: no allowed overlap); 7: + worklist (5 and 6
-// are read with it off)
-constexpr std::uint32_t checkpoint_version = 7;
+// are read with it off); 8: + the boundary tags' motion ends (5 to 7 are read with every motion endless)
+constexpr std::uint32_t checkpoint_version = 8;
 
 }  // namespace
 
@@ -365,9 +365,9 @@ void GrainSystem<dim>::load(std::istream& in) {
   if (magic != checkpoint_magic)
     throw Error("not a grainflow grains checkpoint (bad magic number)", "grains checkpoint", "give a checkpoint file");
   read(in, version);
-  if (version != checkpoint_version && version != 6 && version != 5)
-    throw Error("checkpoint version " + std::to_string(version) + " is not supported (this build reads " +
-                    std::to_string(checkpoint_version) + ", 6 and 5)",
+  if (version < 5 || version > checkpoint_version)
+    throw Error("checkpoint version " + std::to_string(version) + " is not supported (this build reads 5 to " +
+                    std::to_string(checkpoint_version) + ")",
                 "grains checkpoint", "restart with the grainflow version that wrote it");
   read(in, file_dim);
   if (file_dim != dim)
@@ -380,7 +380,7 @@ void GrainSystem<dim>::load(std::istream& in) {
   n_materials_ = n_mat;
   read_vector(in, friction_);
   for_each_state_array(*this, [&in](auto& array) { read_vector(in, array); });
-  boundaries.load(in);
+  boundaries.load(in, version);
   read_vector(in, cache_key_);
   read_vector(in, cache_force_);
   read(in, last_h_);

@@ -226,7 +226,9 @@ class GrainSystem {
   void load(std::istream& in);
 
   // Last sub-step's contacts (impulses in the local frame; force = impulse / h).
-  const ContactSet<dim>& contacts() const { return contacts_; }
+  // The solver data (mu, W, target gaps) are copied from the sweep records on the first call after
+  // a sub-step (solver.cpp): not safe to call from two threads at once.
+  const ContactSet<dim>& contacts() const;
   double last_substep() const { return last_h_; }
   // Builds of the detection's Verlet list since construction (a statistic of the cache, not state).
   long n_neighbour_builds() const { return n_neighbour_builds_; }
@@ -290,7 +292,9 @@ class GrainSystem {
   std::vector<Vec> cache_force_;
 
   // Workspace (rebuilt every sub-step; kept to avoid reallocations).
-  ContactSet<dim> contacts_;
+  mutable ContactSet<dim> contacts_;
+  mutable bool contacts_solver_data_stale_ = false;  // contacts_' mu, W, target gaps not yet copied from sweep_
+  void copy_solver_data() const;                      // copies them (solver.cpp)
   std::vector<WorldInertia> world_inverse_inertia_;  // 0 for fixed bodies
   std::vector<double> effective_inverse_mass_;       // 0 for fixed bodies
   std::vector<double> scalar_inverse_inertia_;       // s where the world inverse inertia is s I, else NaN
@@ -306,7 +310,8 @@ class GrainSystem {
   std::vector<double> drift_, lever_;
   // The sweep's view of the contacts (solve_contacts), written by setup_contacts: per contact, what
   // one update reads and writes, in one record (the contact arrays hold the same values, one array
-  // per field, for the output, the network solver and the tests), so that an update touches four
+  // per field, for the output, the network solver and the tests; their solver data are copied from the
+  // records when read, copy_solver_data), so that an update touches four
   // or five cache lines (3D) instead of one or two in each of about fifteen arrays, and the contacts a
   // partial sweep skips cost only their header: the bodies and the bound at which the contact is
   // updated again (an open contact's wake bound; with worklist sweeps, its settle bound, and

@@ -242,6 +242,7 @@ StepReport GrainSystem<dim>::step(double dt) {
     self(self, hh / 2, depth + 1);
   };
   const double t0 = time;
+  boundaries.time = t0;  // the walls' clock restarts from the step's every step: no drift, nothing to save
   for (int i = 0; i < n; ++i) advance(advance, h, 0);
   time = t0 + dt;
 
@@ -258,6 +259,7 @@ StepReport GrainSystem<dim>::step(double dt) {
 
 template <int dim>
 bool GrainSystem<dim>::substep(double h, StepReport& report, double& residual) {
+  boundaries.begin_substep(h);  // wall velocities of this sub-step (a motion that ends within it)
   last_h_ = h;
   update_world_inertia();
   const double tol = parameters.tolerance_absolute > 0 ? parameters.tolerance_absolute
@@ -514,6 +516,7 @@ void GrainSystem<dim>::setup_contacts(double h, double tolerance) {
   // unless halved: an unhalved run is unchanged bit for bit. docs/grains.md, "Halving".
   const double excess_scale = h < nominal_h_ ? h / nominal_h_ : 1.0;
   contacts_.resize_solver_data();
+  contacts_solver_data_stale_ = true;
   const long nc = static_cast<long>(contacts_.size());
   sweep_.resize(static_cast<std::size_t>(nc));
   sweep_head_.resize(static_cast<std::size_t>(nc));
@@ -603,81 +606,12 @@ void GrainSystem<dim>::setup_contacts(double h, double tolerance) {
       }
     }
   };
-#pragma omp parallel if (nc > parallel_threshold)
-  {
-    // Both key lists are sorted: each thread finds its first contact's cached reaction by bisection
-    // and then walks forward (most contacts persist, so the walk is a step or two per contact).
-    std::size_t cached = n_cached;  // first cached key >= the contact's (n_cached: none found yet)
-    // contacts in pairs (2k, 2k + 1), for the two-lane Delassus blocks
-#pragma omp for schedule(static)
-    for (long k = 0; k < (nc + 1) / 2; ++k) {
-      typename CS::Frame w_pair[2];
-      const long c0 = 2 * k, c1 = std::min(c0 + 2, nc);
-      const bool paired = c0 + 1 < nc && simple(c0) && simple(c0 + 1);
-      if (paired) delassus_pair(c0, w_pair[0], w_pair[1]);
-      for (long c = c0; c < c1; ++c) {
-        const int b = contacts_.body_b[c];
-        const int ma = particles.material[contacts_.particle[c]];
-        const int mb = b >= 0 ? particles.material[contacts_.other[c]] : boundaries.tag_material[contacts_.tag[c]];
-        contacts_.mu[c] = (mb < n_materials_) ? friction(ma, mb) : 0.0;
-        const typename CS::Frame& f = contacts_.frame[c];
-        typename CS::Frame& w = w_pair[c - c0];
-        if (!paired) delassus(c, w);
-        contacts_.w_nn[c] = w(0, 0);
-        contacts_.w_tn[c] = w.template block<dim - 1, 1>(1, 0);
-        const typename CS::TangentMat wtt = w.template block<dim - 1, dim - 1>(1, 1);
-        contacts_.w_tt_inverse[c] =
-            wtt.determinant() > 0 ? typename CS::TangentMat(wtt.inverse()) : CS::TangentMat::Zero();
-        // warm start from the last sub-step's reaction, projected on the cone
-        typename CS::Local p = CS::Local::Zero();
-        const std::uint64_t key = contacts_.key[c];
-        if (cached == n_cached || (cached > 0 && cache_key_[cached - 1] >= key)) {
-          const auto first = std::lower_bound(cache_key_.begin(), cache_key_.end(), key);
-          cached = static_cast<std::size_t>(first - cache_key_.begin());
-        }
-        while (cached < n_cached && cache_key_[cached] < key) ++cached;
-        if (cached < n_cached && cache_key_[cached] == key) {
-          p = f.transpose() * (h * cache_force_[cached]);
-          p[0] = std::max(p[0], 0.0);
-          typename CS::TangentVec pt = p.template tail<dim - 1>();
-          const double limit = contacts_.mu[c] * p[0], norm = pt.norm();
-          if (norm > limit) p.template tail<dim - 1>() = pt * (norm > 0 ? limit / norm : 0.0);
-        }
-        contacts_.impulse[c] = p;
-        // the target gap of the law (resting contacts, solve_contacts; an excess over h0, above)
-        const double g = contacts_.gap[c];
-        double g_target = g;
-        if (slop > 0.0) {
-          if (g <= -slop)
-            g_target = (g + slop) * excess_scale;
-          else if (g <= 0.0)
-            g_target = 0.0;
-        } else if (g < 0.0) {
-          g_target = g * excess_scale;
-        }
-        contacts_.target_gap[c] = g_target;
-        // the sweep's record of the contact (solve_contacts), while its data are at hand
-        SweepContact& k = sweep_[c];
-        k.w_nn = contacts_.w_nn[c];
-        k.gap = g;
-        k.target_gap = g_target;
-        k.mu = contacts_.mu[c];
-        k.ra = contacts_.ra[c];
-        k.rb = b >= 0 ? contacts_.rb[c] : contacts_.wall_velocity[c];
-        k.frame = f;
-        k.impulse = p;
-        k.w_tn = contacts_.w_tn[c];
-        k.w_tt_inverse = contacts_.w_tt_inverse[c];
-        sweep_head_[c] = {contacts_.body_a[c], b, 0.0};
-      }
-    }
-  }
   if (parameters.anderson_depth > 0) {  // v*, w*: the mixing rebuilds the velocities from them
     free_v_ = bodies.v;
     free_omega_ = bodies.omega;
   }
-  // apply the warm-start impulses (serial: bodies are shared between contacts)
-  auto apply = [&](int b, const Vec& r, const Vec& pw, double sign) {
+  // apply the warm-start impulse pw (world frame) to body b at lever arm r, with the sign of its side
+  auto apply = [&](int b, const Vec& r, const Vec& pw, double sign) __attribute__((always_inline)) {
     const Spin torque = D::cross_to_spin(r, pw);
     if (sign > 0) {
       bodies.v[b] += effective_inverse_mass_[b] * pw;
@@ -693,6 +627,85 @@ void GrainSystem<dim>::setup_contacts(double h, double tolerance) {
         bodies.omega[b] -= world_inverse_inertia_[b] * torque;
     }
   };
+  // On one thread the warm start is applied to the bodies as each contact is set up, in contact order
+  // as the separate pass below does on several threads (nothing else in the set-up reads the
+  // velocities): the same sums in the same order, without reading every contact back.
+  const bool threaded = nc > parallel_threshold && n_threads() > 1;
+#pragma omp parallel if (threaded)
+  {
+    // Both key lists are sorted: each thread finds its first contact's cached reaction by bisection
+    // and then walks forward (most contacts persist, so the walk is a step or two per contact).
+    std::size_t cached = n_cached;  // first cached key >= the contact's (n_cached: none found yet)
+    // contacts in pairs (2k, 2k + 1), for the two-lane Delassus blocks
+#pragma omp for schedule(static)
+    for (long k = 0; k < (nc + 1) / 2; ++k) {
+      typename CS::Frame w_pair[2];
+      const long c0 = 2 * k, c1 = std::min(c0 + 2, nc);
+      const bool paired = c0 + 1 < nc && simple(c0) && simple(c0 + 1);
+      if (paired) delassus_pair(c0, w_pair[0], w_pair[1]);
+      for (long c = c0; c < c1; ++c) {
+        const int a = contacts_.body_a[c], b = contacts_.body_b[c];
+        const int ma = particles.material[contacts_.particle[c]];
+        const int mb = b >= 0 ? particles.material[contacts_.other[c]] : boundaries.tag_material[contacts_.tag[c]];
+        const double mu = (mb < n_materials_) ? friction(ma, mb) : 0.0;
+        const typename CS::Frame& f = contacts_.frame[c];
+        typename CS::Frame& w = w_pair[c - c0];
+        if (!paired) delassus(c, w);
+        const typename CS::TangentVec w_tn = w.template block<dim - 1, 1>(1, 0);
+        const typename CS::TangentMat wtt = w.template block<dim - 1, dim - 1>(1, 1);
+        const typename CS::TangentMat w_tt_inverse =
+            wtt.determinant() > 0 ? typename CS::TangentMat(wtt.inverse()) : CS::TangentMat::Zero();
+        // warm start from the last sub-step's reaction, projected on the cone
+        typename CS::Local p = CS::Local::Zero();
+        const std::uint64_t key = contacts_.key[c];
+        if (cached == n_cached || (cached > 0 && cache_key_[cached - 1] >= key)) {
+          const auto first = std::lower_bound(cache_key_.begin(), cache_key_.end(), key);
+          cached = static_cast<std::size_t>(first - cache_key_.begin());
+        }
+        while (cached < n_cached && cache_key_[cached] < key) ++cached;
+        if (cached < n_cached && cache_key_[cached] == key) {
+          p = f.transpose() * (h * cache_force_[cached]);
+          p[0] = std::max(p[0], 0.0);
+          typename CS::TangentVec pt = p.template tail<dim - 1>();
+          const double limit = mu * p[0], norm = pt.norm();
+          if (norm > limit) p.template tail<dim - 1>() = pt * (norm > 0 ? limit / norm : 0.0);
+        }
+        // the target gap of the law (resting contacts, solve_contacts; an excess over h0, above)
+        const double g = contacts_.gap[c];
+        double g_target = g;
+        if (slop > 0.0) {
+          if (g <= -slop)
+            g_target = (g + slop) * excess_scale;
+          else if (g <= 0.0)
+            g_target = 0.0;
+        } else if (g < 0.0) {
+          g_target = g * excess_scale;
+        }
+        if (threaded) contacts_.impulse[c] = p;  // for the pass below (else the solve writes them)
+        // the sweep's record of the contact (solve_contacts), while its data are at hand; the
+        // contact arrays get its solver data only when they are read (copy_solver_data)
+        SweepContact& k = sweep_[c];
+        k.w_nn = w(0, 0);
+        k.gap = g;
+        k.target_gap = g_target;
+        k.mu = mu;
+        k.ra = contacts_.ra[c];
+        k.rb = b >= 0 ? contacts_.rb[c] : contacts_.wall_velocity[c];
+        k.frame = f;
+        k.impulse = p;
+        k.w_tn = w_tn;
+        k.w_tt_inverse = w_tt_inverse;
+        sweep_head_[c] = {a, b, 0.0};
+        if (!threaded && p[0] != 0.0) {
+          const Vec pw = product(f, p);
+          apply(a, k.ra, pw, 1.0);
+          if (b >= 0) apply(b, k.rb, pw, -1.0);
+        }
+      }
+    }
+  }
+  if (!threaded) return;
+  // apply the warm-start impulses (serial: bodies are shared between contacts)
   for (long c = 0; c < nc; ++c) {
     const typename CS::Local& p = contacts_.impulse[c];
     if (p[0] == 0.0) continue;
@@ -701,6 +714,31 @@ void GrainSystem<dim>::setup_contacts(double h, double tolerance) {
     apply(a, contacts_.ra[c], pw, 1.0);
     if (b >= 0) apply(b, contacts_.rb[c], pw, -1.0);
   }
+}
+
+// The contact arrays' solver data are a copy of the sweep records' (setup_contacts), made only when
+// something reads them: the contacts() accessor, the Anderson mixing and the network phases. Writing
+// them at every set-up cost about 13 % of it on the resting 1e4-sphere pile (docs/performance.md,
+// session 9); the values are the records', bit for bit.
+template <int dim>
+void GrainSystem<dim>::copy_solver_data() const {
+  if (!contacts_solver_data_stale_) return;
+  contacts_solver_data_stale_ = false;
+  const std::size_t nc = contacts_.size();
+  for (std::size_t c = 0; c < nc; ++c) {
+    const SweepContact& k = sweep_[c];
+    contacts_.mu[c] = k.mu;
+    contacts_.w_nn[c] = k.w_nn;
+    contacts_.w_tn[c] = k.w_tn;
+    contacts_.w_tt_inverse[c] = k.w_tt_inverse;
+    contacts_.target_gap[c] = k.target_gap;
+  }
+}
+
+template <int dim>
+const ContactSet<dim>& GrainSystem<dim>::contacts() const {
+  copy_solver_data();
+  return contacts_;
 }
 
 template <int dim>
@@ -714,6 +752,7 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
   report.max_overlap = std::max(report.max_overlap, overlap);
   residual = 0.0;
   if (nc == 0) return 0;
+  if (parameters.anderson_depth > 0 || parameters.network_solver) copy_solver_data();  // they read the arrays
 
   Vec* v = bodies.v.data();
   Spin* omega = bodies.omega.data();
@@ -1045,7 +1084,9 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
     // Symmetric Gauss-Seidel: alternate the sweep direction, so that information (a pile's weight,
     // an impact) crosses the contact network in both directions every two sweeps.
     const bool backward = parameters.symmetric_sweeps && (it % 2 == 0);
-    const bool partial = worklist && !full_sweep;
+    // The budget's last sweep is a full one: what the solve reached is then read over every contact,
+    // so a solve at rest that meets only the ordinary test can be accepted below instead of halved.
+    const bool partial = worklist && !full_sweep && it < parameters.max_iterations;
     report.n_partial_sweeps += partial;
     const long updates_before = n_updates;
     for (int cc = 0; cc < nc; ++cc) {
@@ -1090,9 +1131,11 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
       }
     }
     if (partial || !(max_pen < tolerance && max_rest < tolerance)) {
-      if (!std::isfinite(max_pen))
+      if (!std::isfinite(max_pen)) {
+        impulses_to_contacts();  // the contacts say what the solve reached
         throw DivergenceError("contact solver produced NaN or infinite velocities at t = " + std::to_string(time),
                               "grains", "check the forces given to the grains and the time step");
+      }
       // every second sweep (Pratapa, Suryanarayana & Pask 2016, J. Comput. Phys. 306): half the
       // mixing cost, which is about that of a sweep, for a few more sweeps (first 0.1 s of
       // bench_grains_settle: 59 s of CPU plain, 50 s mixing every sweep, 41 s every second one)

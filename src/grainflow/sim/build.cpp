@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <numbers>
 
 #include "grainflow/core/error.hpp"
@@ -204,7 +205,8 @@ void start_motion(const BoundaryCase& b, grains::GrainSystem<dim>& system) {
   if (b.velocity.empty() && b.angular_velocity.empty()) return;
   typename Dim<dim>::Spin w = Dim<dim>::Spin::Zero();
   for (int a = 0; a < Dim<dim>::n_spin && a < int(b.angular_velocity.size()); ++a) w[a] = b.angular_velocity[std::size_t(a)];
-  system.boundaries.set_motion(system.boundaries.tag(b.name), to_vec<dim>(b.velocity), w, to_vec<dim>(b.centre));
+  const double end = b.motion_end > 0 ? b.motion_end : std::numeric_limits<double>::infinity();
+  system.boundaries.set_motion(system.boundaries.tag(b.name), to_vec<dim>(b.velocity), w, to_vec<dim>(b.centre), end);
 }
 
 std::string resolve_relative(const std::string& case_path, const std::string& file) {

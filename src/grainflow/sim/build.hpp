@@ -20,7 +20,8 @@ template <int dim>
 Names build_system(const Case& c, grains::GrainSystem<dim>& system);
 
 // Starts a boundary's prescribed motion (build_system does it for motion_start = 0; the run loop
-// when time reaches motion_start).
+// when time reaches motion_start), to end at motion_end (the grains module stops it; the end is
+// in the checkpoint with the motion).
 template <int dim>
 void start_motion(const BoundaryCase& b, grains::GrainSystem<dim>& system);
 

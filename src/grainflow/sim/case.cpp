@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 
 #include "grainflow/core/error.hpp"
 #include "grainflow/coupling/drag.hpp"
@@ -126,9 +127,18 @@ void BoundaryCase::describe(config::Visitor& v) {
           {.unit = "rad/s", .doc = "prescribed rotation: one value in 2D, a vector in 3D; empty = none"});
   v.value("centre", centre, {.unit = "m", .doc = "centre of rotation; empty = the origin"});
   v.value("motion_start", motion_start,
-          {.unit = "s", .doc = "time at which the prescribed motion starts (a gate lifted after settling); the "
-                               "boundary is fixed before",
+          {.unit = "s", .doc = "time at which the prescribed motion starts (a gate lifted after settling), taken at "
+                               "the step start nearest to it; the boundary is fixed before",
            .min = 0});
+  v.value("motion_end", motion_end,
+          {.unit = "s", .doc = "time at which the prescribed motion ends (a gate lifted clear of the grains): the "
+                               "boundary moves up to it, within the sub-step that holds it, and rests where it got "
+                               "to from then on; 0 = never",
+           .min = 0});
+  std::ostringstream times;
+  times << "= " << motion_end << " s is not later than motion_start = " << motion_start << " s";
+  v.check("motion_end", motion_end == 0 || motion_end > motion_start, times.str(),
+          "give a motion_end after motion_start, or 0 (or no motion_end) for a motion that never ends");
 }
 
 void CouplingCase::describe(config::Visitor& v) {

@@ -84,6 +84,7 @@ struct BoundaryCase {
   std::vector<double> angular_velocity{};  // prescribed rotation [rad/s] (2D: one value; 3D: a vector)
   std::vector<double> centre{};            // centre of rotation [m]
   double motion_start = 0;                 // time at which the prescribed motion starts [s]
+  double motion_end = 0;                   // time at which it ends, at rest from then on [s]; 0 = never
   void describe(config::Visitor& v);
 };
 
