@@ -91,8 +91,13 @@ SphereRun settle_in_box(double m, double dt, double t_end, double z_low, double 
   fp.gravity = Vec<3>(0.0, 0.0, -gravity);
   fp.symmetric_stress = true;
   // A resolved grain that moves changes the matrix near it every step, so a kept factorisation
-  // preconditions GMRES badly (examples/sedimentation-2d: it stalls at 293 of 300 steps): the UMFPACK
-  // path factorises every solve, as before reuse became the default (PETSc ignores the key).
+  // preconditions GMRES badly: the UMFPACK path factorises every solve, as before reuse became the
+  // default (PETSc ignores the key). Measured with reuse on (PETSc-less build, 2026-12-14, load 8-14):
+  // GMRES gives up after 2 iterations at every step, and the back-off (fluid/linear_solver.hpp) makes
+  // the solves after the third direct; a failed reuse step took 18.5 s of CPU against 18-21 s for a
+  // direct one, almost all of it UMFPACK's factorisation of these 96k tetrahedra (peak 1.8 GB). So
+  // reuse did not cause the PETSc-less timeout: that path needs about 19 s per step, some 20 minutes
+  // for the 60 steps with or without it, beyond the 600 s limit. Kept off: reuse gains nothing here.
   fp.reuse_factorisation = false;
   fluid::LinearSolverOptions lo;
   lo.solver = fluid::petsc_available() ? "petsc" : "umfpack";

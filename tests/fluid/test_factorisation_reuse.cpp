@@ -16,6 +16,8 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -422,4 +424,148 @@ TEST(FactorisationReuse, NewPatternIsFactorisedAfresh) {
   EXPECT_EQ(solver.n_factorisations(), before + 1) << "the new pattern was not factorised";
   ASSERT_EQ(x.size(), 3u);
   for (double v : x) EXPECT_NEAR(v, 1.0, 1e-13);
+}
+
+// The back-off (FactorisationReuse::backoff_*): a penalisation that moves every step, as a resolved
+// grain's Brinkman term does (examples/sedimentation-2d), here stripes of gamma = 1000 mu / h^2 (the
+// example's resolved_penalty), 0.13 wide every 0.4 (1.3 h and 4 h on the 10 x 10 mesh), moving with
+// their solid velocity by 0.6 h per step (the example's cylinder at its terminal velocity): the matrix
+// changes at nodes all over the channel every step, which GMRES on the last factorisation cannot
+// correct within its 20 iterations (it gives up at 39 of 40 steps).
+namespace {
+
+constexpr double stripe_speed = 3.0, stripe_dt = 0.02;  // 0.06 per step: 0.6 h on the 10 x 10 mesh
+
+void set_stripes(Solver<2>& s, double shift) {
+  const double gamma = 1000 * 0.01 / (0.1 * 0.1);  // 1000 mu / h^2
+  s.set_drag([=](const Vec<2>& x) { return std::sin(2 * M_PI * (x[0] - shift) / 0.4) > 0.5 ? gamma : 0.0; },
+             [](const Vec<2>&) { return Vec<2>(stripe_speed, 0.0); });
+}
+
+// UMFPACK with reuse whose back-off can be switched off (fluid::Parameters leaves it at its defaults).
+class ReuseWithBackoff : public LinearSolver {
+ public:
+  explicit ReuseWithBackoff(bool backoff) : backoff_(backoff) {}
+  void analyse(const CsrMatrix& a) override { lu_.analyse(a); }
+  void factorise(const CsrMatrix& a) override { lu_.factorise(a); }
+  void solve(const std::vector<double>& b, std::vector<double>& x) override { lu_.solve(b, x); }
+  std::string name() const override { return lu_.name(); }
+  int n_iterations() const override { return lu_.n_iterations(); }
+  bool reuses_factorisations() const override { return true; }
+  void set_factorisation_reuse(const FactorisationReuse& reuse) override {
+    FactorisationReuse r = reuse;
+    if (!backoff_) r.backoff_after = 0;
+    lu_.set_factorisation_reuse(r);
+  }
+  void refresh_factorisation() override { lu_.refresh_factorisation(); }
+  long n_factorisations() const override { return lu_.n_factorisations(); }
+  long n_backoffs() const override { return lu_.n_backoffs(); }
+  long n_backoff_solves() const override { return lu_.n_backoff_solves(); }
+
+ private:
+  bool backoff_;
+  UmfpackSolver lu_;
+};
+
+std::unique_ptr<Solver<2>> striped_channel(const mesh::Mesh<2>& mesh, bool reuse, std::unique_ptr<LinearSolver> lu) {
+  Parameters<2> par;
+  par.viscosity = 0.01;
+  par.reuse_factorisation = reuse;
+  auto s = std::make_unique<Solver<2>>(mesh, par, std::move(lu));
+  s->set_wall("top");
+  s->set_wall("bottom");
+  s->set_velocity("left", Vec<2>(1.0, 0.0));
+  s->set_open("right", 0.0);
+  return s;
+}
+
+}  // namespace
+
+// 40 steps with the stripes moving, then 50 with them at rest. Moving: without the back-off GMRES
+// gives up at most solves (each then redone directly); with it, the solver backs off and makes most
+// solves direct, spending fewer linear iterations (a direct solve counts 1). Both runs end within
+// the summed bound of the file's comment of the direct run. At rest: the back-off releases within its
+// longest length (32 solves) and the last 15 steps reuse the factorisation without backing off.
+TEST(FactorisationReuse, BacksOffWhileThePenalisationMovesAndReleases) {
+  const auto mesh = mesh::structured_box<2>(Vec<2>(0, 0), Vec<2>(1, 1), {10, 10});
+  auto direct = striped_channel(mesh, false, make_default_linear_solver());
+  auto backoff = striped_channel(mesh, true, std::make_unique<ReuseWithBackoff>(true));
+  auto plain = striped_channel(mesh, true, std::make_unique<ReuseWithBackoff>(false));
+  const int moving = 40, resting = 50, last = 15;
+  double bound = 0, shift = 0;
+  long gave_up = 0, iterations_backoff = 0, iterations_plain = 0;
+  long backoff_solves_moving = 0, backoff_solves_at_last = 0, backoffs_at_last = 0, factorisations_last = 0;
+  for (int n = 0; n < moving + resting; ++n) {
+    if (n < moving) shift += stripe_speed * stripe_dt;
+    for (Solver<2>* s : {direct.get(), backoff.get(), plain.get()}) set_stripes(*s, shift);
+    direct->step(stripe_dt);
+    const StepReport rb = backoff->step(stripe_dt), rp = plain->step(stripe_dt);
+    bound += solve_error_bound(*direct);
+    if (n < moving) {
+      iterations_backoff += rb.n_linear_iterations;
+      iterations_plain += rp.n_linear_iterations;
+      if (rp.n_factorisations == 1 && rp.n_linear_iterations > 1) ++gave_up;
+    }
+    if (n == moving - 1) {
+      SCOPED_TRACE("while moving");
+      EXPECT_GE(gave_up, 3 * moving / 4) << "the matrix changes too little for this test";
+      EXPECT_GE(backoff->linear_solver().n_backoffs(), 2);
+      backoff_solves_moving = backoff->linear_solver().n_backoff_solves();
+      EXPECT_GE(backoff_solves_moving, moving / 2);
+      EXPECT_EQ(plain->linear_solver().n_backoff_solves(), 0);
+      EXPECT_LT(iterations_backoff, iterations_plain);
+      EXPECT_LE(norm(difference(state(*backoff), state(*direct))), bound);
+      EXPECT_LE(norm(difference(state(*plain), state(*direct))), bound);
+    }
+    if (n == moving + resting - last - 1) {
+      backoff_solves_at_last = backoff->linear_solver().n_backoff_solves();
+      backoffs_at_last = backoff->linear_solver().n_backoffs();
+    }
+    if (n >= moving + resting - last) factorisations_last += rb.n_factorisations;
+  }
+  std::printf(
+      "[back-off] moving, 40 steps: without back-off GMRES gave up at %ld, %ld linear iterations; with it "
+      "%ld direct solves, %ld linear iterations; at rest: released after %ld more direct solves (%ld back-offs "
+      "in all), %ld factorisations in the last 15 steps\n",
+      gave_up, iterations_plain, backoff_solves_moving, iterations_backoff,
+      backoff_solves_at_last - backoff_solves_moving, backoffs_at_last, factorisations_last);
+  EXPECT_EQ(backoff->linear_solver().n_backoff_solves(), backoff_solves_at_last) << "the back-off did not release";
+  EXPECT_EQ(backoff->linear_solver().n_backoffs(), backoffs_at_last);
+  EXPECT_LE(factorisations_last, last / 3) << "the factorisation is not reused at rest";
+  EXPECT_LE(norm(difference(state(*backoff), state(*direct))), bound);
+}
+
+// A restart while the solver is backing off: a run saved at step 17 and continued, and a new solver
+// loaded from that state, take the same decisions after it (the back-off is reset by save and load
+// alike: FactorisationReuse) and end with the same state to the bit; the back-off engages again in
+// both. Without the reset in save the saved run would keep backing off while the loaded one tries the
+// factorisation again: their iteration counts would differ.
+TEST(FactorisationReuse, RestartWhileBackingOffIsBitForBit) {
+  const auto mesh = mesh::structured_box<2>(Vec<2>(0, 0), Vec<2>(1, 1), {10, 10});
+  auto straight = striped_channel(mesh, true, make_default_linear_solver());
+  auto restarted = striped_channel(mesh, true, make_default_linear_solver());
+  const int saved_at = 17, n_steps = 40;
+  std::stringstream checkpoint;
+  std::vector<int> iterations_straight, iterations_restarted;
+  long backoff_solves_saved = 0;
+  for (int n = 0; n < n_steps; ++n) {
+    set_stripes(*straight, (n + 1) * stripe_speed * stripe_dt);
+    const StepReport r = straight->step(stripe_dt);
+    if (n >= saved_at) iterations_straight.push_back(r.n_linear_iterations);
+    if (n + 1 == saved_at) {
+      EXPECT_GE(straight->linear_solver().n_backoff_solves(), 4) << "not backing off when saved";
+      straight->save(checkpoint);
+      backoff_solves_saved = straight->linear_solver().n_backoff_solves();
+    }
+  }
+  restarted->load(checkpoint);
+  for (int n = saved_at; n < n_steps; ++n) {
+    set_stripes(*restarted, (n + 1) * stripe_speed * stripe_dt);
+    iterations_restarted.push_back(restarted->step(stripe_dt).n_linear_iterations);
+  }
+  EXPECT_EQ(iterations_restarted, iterations_straight);
+  EXPECT_GT(restarted->linear_solver().n_backoff_solves(), 4) << "no back-off after the restart";
+  EXPECT_EQ(restarted->linear_solver().n_backoff_solves(),
+            straight->linear_solver().n_backoff_solves() - backoff_solves_saved);
+  EXPECT_TRUE(state(*restarted) == state(*straight)) << "the restart is not the uninterrupted run to the bit";
 }

@@ -2,6 +2,7 @@
 
 #include <umfpack.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "grainflow/core/error.hpp"
@@ -64,12 +65,40 @@ void UmfpackSolver::analyse(const CsrMatrix& a) {
 
 void UmfpackSolver::factorise(const CsrMatrix& a) {
   const bool same_pattern = a.n_rows == analysed_rows_ && a.n_nonzeros() == analysed_nonzeros_;
-  if (reuse_.enabled && numeric_ && !refresh_ && same_pattern) {  // keep it: solve() corrects by GMRES
-    matrix_ = &a;
+  if (!same_pattern) reset_backoff();  // a new system: what failed on the old one says nothing
+  if (reuse_.enabled && numeric_ && !refresh_ && same_pattern && direct_left_ == 0) {
+    matrix_ = &a;  // keep it: solve() corrects by GMRES
     stale_ = true;
     return;
   }
+  if (direct_left_ > 0) {
+    --direct_left_;
+    ++n_backoff_solves_;
+  }
   factorise_now(a);
+}
+
+void UmfpackSolver::refresh_factorisation() {
+  refresh_ = true;
+  reset_backoff();
+}
+
+void UmfpackSolver::reset_backoff() {
+  failures_in_a_row_ = direct_left_ = 0;
+  backoff_length_ = reuse_.backoff_first;
+}
+
+void UmfpackSolver::note_reuse(bool converged) {
+  if (converged) {
+    reset_backoff();
+    return;
+  }
+  if (reuse_.backoff_after < 1 || ++failures_in_a_row_ < reuse_.backoff_after) return;
+  ++n_backoffs_;
+  direct_left_ = backoff_length_;
+  backoff_length_ = std::min(2 * backoff_length_, reuse_.backoff_max);
+  // The solve after this back-off is a probe: if it fails as well, the next back-off starts at once.
+  failures_in_a_row_ = reuse_.backoff_after - 1;
 }
 
 void UmfpackSolver::factorise_now(const CsrMatrix& a) {
@@ -99,12 +128,14 @@ void UmfpackSolver::solve(const std::vector<double>& b, std::vector<double>& x) 
   if (solve_by_gmres(b, x)) {
     // A factorisation that needed more than half the iterations is replaced before it fails.
     if (2 * n_iterations_ > reuse_.max_iterations) refresh_ = true;
+    note_reuse(true);
     return;
   }
   const int spent = n_iterations_;
   factorise_now(*matrix_);
   solve_direct(b, x);
   n_iterations_ = spent + 1;
+  note_reuse(false);
 }
 
 void UmfpackSolver::solve_direct(const std::vector<double>& b, std::vector<double>& x) {
@@ -122,8 +153,11 @@ void UmfpackSolver::set_factorisation_reuse(const FactorisationReuse& reuse) {
     throw Error("the factorisation reuse's relative tolerance must lie in (0, 1)", "fluid linear solver");
   if (reuse.enabled && reuse.max_iterations < 1)
     throw Error("the factorisation reuse needs at least one GMRES iteration", "fluid linear solver");
+  if (reuse.enabled && reuse.backoff_after > 0 &&
+      !(reuse.backoff_first >= 1 && reuse.backoff_max >= reuse.backoff_first))
+    throw Error("the factorisation reuse's back-off needs 1 <= backoff_first <= backoff_max", "fluid linear solver");
   reuse_ = reuse;
-  refresh_ = true;
+  refresh_factorisation();
 }
 
 namespace {

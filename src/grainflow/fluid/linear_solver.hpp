@@ -37,12 +37,27 @@ struct NodePartition {
 // first solve, after refresh_factorisation(), when GMRES fails to reach the tolerance within
 // max_iterations (or its rate so far says it will not: then this solve is redone with a fresh
 // factorisation, never returned unconverged), and after a solve that needed more than half of
-// max_iterations. The decisions depend only on the iteration counts: a run repeated from the same
-// state and the same refresh points is the same to the bit.
+// max_iterations.
+//
+// Back-off: where the matrix changes a lot every solve (a resolved grain's penalisation moving with
+// it), GMRES gives up nearly every time and its iterations are wasted on top of the fresh
+// factorisation. After backoff_after such failures in a row (solves whose GMRES gave up and were
+// redone directly; a converged solve, however slow, ends the row), the next backoff_first solves are
+// direct (fresh factorisation, no GMRES); then one solve tries the kept factorisation again. If that
+// probe fails too, the solver backs off again for twice as many solves, up to backoff_max; a probe
+// that converges releases the back-off (the next one starts at backoff_first again). refresh_factorisation()
+// also resets the back-off (a fluid checkpoint's save and load call it in both runs: see
+// fluid::Solver::save). The cap bounds both costs: a matrix that has stopped changing waits at most
+// backoff_max direct solves for its probe, and one that keeps changing wastes one failed GMRES per
+// backoff_max solves. The decisions depend only on the iteration counts: a run repeated from the
+// same state and the same refresh points is the same to the bit.
 struct FactorisationReuse {
   bool enabled = false;
   double relative_tolerance = 1e-12;
   int max_iterations = 20;  // GMRES iterations (preconditioner applications) per solve
+  int backoff_after = 3;    // failed reuses in a row that start a back-off (0: never back off)
+  int backoff_first = 4;    // direct solves of the first back-off
+  int backoff_max = 32;     // and of the longest
 };
 
 class LinearSolver {
@@ -68,6 +83,10 @@ class LinearSolver {
   virtual void refresh_factorisation() {}
   // Numeric factorisations since construction (0 for a solver that does not count them: PETSc).
   virtual long n_factorisations() const { return 0; }
+  // FactorisationReuse's back-off since construction: how many times it started, and the solves
+  // made direct by it (0 without reuse).
+  virtual long n_backoffs() const { return 0; }
+  virtual long n_backoff_solves() const { return 0; }
 
   // Distributed solvers (PETSc on several MPI ranks; see NodePartition). Called by the fluid's setup
   // before the pattern is built, on every rank with the same (replicated) mesh: node coordinates,
@@ -93,8 +112,10 @@ class UmfpackSolver final : public LinearSolver {
   int n_iterations() const override { return n_iterations_; }
   bool reuses_factorisations() const override { return true; }
   void set_factorisation_reuse(const FactorisationReuse& reuse) override;
-  void refresh_factorisation() override { refresh_ = true; }
+  void refresh_factorisation() override;
   long n_factorisations() const override { return n_factorisations_; }
+  long n_backoffs() const override { return n_backoffs_; }
+  long n_backoff_solves() const override { return n_backoff_solves_; }
   double last_factorisation_flops() const { return flops_; }
 
  private:
@@ -104,6 +125,10 @@ class UmfpackSolver final : public LinearSolver {
   void solve_direct(const std::vector<double>& b, std::vector<double>& x);
   // GMRES on *matrix_ preconditioned by the stale factorisation; false when it did not converge.
   bool solve_by_gmres(const std::vector<double>& b, std::vector<double>& x);
+  // The back-off's bookkeeping after a solve with the kept factorisation (converged: GMRES reached
+  // the tolerance).
+  void note_reuse(bool converged);
+  void reset_backoff();
   const CsrMatrix* matrix_ = nullptr;
   void* symbolic_ = nullptr;
   void* numeric_ = nullptr;
@@ -115,6 +140,10 @@ class UmfpackSolver final : public LinearSolver {
   bool refresh_ = false;  // the next factorise makes a fresh factorisation
   int n_iterations_ = 1;
   long n_factorisations_ = 0;
+  // Back-off (FactorisationReuse): failed reuses in the current row, the length of the next back-off,
+  // the direct solves left of the current one.
+  int failures_in_a_row_ = 0, backoff_length_ = 0, direct_left_ = 0;
+  long n_backoffs_ = 0, n_backoff_solves_ = 0;
   // The pattern's size at the last symbolic analysis: a new pattern (the fluid's set-up run again
   // after a change of boundaries) is analysed again, and never solved with a factorisation of the old.
   int analysed_rows_ = -1, analysed_nonzeros_ = -1;

@@ -129,9 +129,11 @@ void FluidCase::describe(config::Visitor& v) {
           {.doc = "umfpack: keep the last LU factorisation and solve each new matrix by GMRES preconditioned with "
                   "it, to a relative residual of 1e-12, refactorising when GMRES needs more than half of "
                   "reuse_max_iterations (or would need more than all of them) and after each checkpoint; much "
-                  "cheaper when the matrix changes little from step to step (coupled runs; docs/fluid.md). Changes "
-                  "results at the 1e-12 level, which a chaotic run amplifies; false: a fresh factorisation for every "
-                  "solve (better for resolved grains that move, whose matrix changes too much: examples/sedimentation-2d). No "
+                  "cheaper when the matrix changes little from step to step (coupled runs; docs/fluid.md). Where it "
+                  "changes too much (resolved grains that move), GMRES gives up and, after 3 such solves in a row, "
+                  "the solver backs off: 4 direct solves, then one tries reuse again, backing off for twice as long "
+                  "(up to 32) while it fails. Changes results at the 1e-12 level, which a chaotic run amplifies; "
+                  "false: a fresh factorisation for every solve. No "
                   "effect with linear_solver = \"petsc\" (an iterative solver, nothing to reuse)"});
   v.value("reuse_max_iterations", reuse_max_iterations,
           {.doc = "with reuse_factorisation: most GMRES iterations of one solve before it is redone with a fresh "
