@@ -81,4 +81,5 @@ points = [{L0}, 0.0, {L0}, 0.5]
 material = "gate"
 velocity = [0.0, 1.5]
 motion_start = 0.35
+motion_end = 0.75        # at rest 0.6 m up (0.375 m with the a = 3 lift at 0.5 s): clear of every column
 """)

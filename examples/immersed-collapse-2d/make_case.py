@@ -93,6 +93,7 @@ material = "glass"
 
 {floor_boundary()}velocity = [0.0, 0.5]
 motion_start = 0.1
+motion_end = 0.18        # the gate rests 40 mm up, clear of the 32 mm column: in the pictures
 
 [fluid]
 mesh = "tank.geo"       # h = 6 mm = 3 d: unresolved

@@ -119,7 +119,7 @@ def sedimented(grainflow):
         out = pathlib.Path(tmp) / "sedimented"
         sets = ["grains[0].generator=random", "grains[0].min=[0,0]", f"grains[0].max=[{W},0.078]",
                 f"grains[0].count={COUNT}", "grains[0].radius=0.8e-3", "grains[0].radius_max=1.2e-3", "grains[0].seed=5",
-                "contact.friction=1.0", "boundaries[1].motion_start=100", f"boundaries[1].points=[{W},0,{W},0.08]",
+                "contact.friction=1.0", "boundaries[1].motion_start=100", "boundaries[1].motion_end=0", f"boundaries[1].points=[{W},0,{W},0.08]",
                 "time.end=6.0", "output.interval=6.0"]
         sets += ["contact.allowed_overlap=0"] if GAP_LAW else []
         subprocess.run([grainflow, "run", str(HERE / "case.toml"), "-o", str(out), "--quiet"] +

@@ -96,6 +96,7 @@ material = "glass"
 
 {walls()}velocity = [0.0, 0.0, 0.5]
 motion_start = 0.1
+motion_end = 0.16        # the gate rests 30 mm up, clear of the 24 mm column: in the pictures
 
 [fluid]
 mesh = "tank.geo"       # h = 6 mm = 3 d: unresolved

@@ -3,6 +3,8 @@
 
     /usr/bin/python3 make_packings.py [path/to/grainflow]      (default: ../../grainflow, the repo's launcher)
     /usr/bin/python3 make_packings.py --sedimented [path/to/grainflow]   sedimented.csv only (README.md)
+    /usr/bin/python3 make_packings.py --looser MU [path/to/grainflow]   poured-muMU.csv only: poured at friction MU
+        instead of 1, then cut and rested as loose.csv (README.md, "Why the factor two is not reproduced: measured")
     /usr/bin/python3 make_packings.py --rest-at MU [path/to/grainflow]   loose-muMU.csv and dense-muMU.csv:
         loose.csv and dense.csv rested dry 0.5 s more at friction MU (README.md, "Other liquids and packings")
 
@@ -105,7 +107,7 @@ def sediment(grainflow, workdir, viscosity=0.03, end=4.0, rest=0.5):
     liquid for `rest` seconds (gate closed)."""
     gate = make_case.walls(gate_top=make_case.HT)
     gate_points = gate[gate.index('name = "gate"'):].split("points = [")[1].split("]")[0].replace(" ", "")
-    common = ["boundaries[2].motion_start=100", f"boundaries[2].points=[{gate_points}]", "output.interval=%g"]
+    common = ["boundaries[2].motion_start=100", "boundaries[2].motion_end=0", f"boundaries[2].points=[{gate_points}]", "output.interval=%g"]
     out = workdir / "sediment"
     sets = ["grains[0].generator=random", "grains[0].min=[0,0,0]", f"grains[0].max=[{W},{T},0.058]",
             f"grains[0].count={SED_COUNT}", "grains[0].radius=0.9e-3", "grains[0].radius_max=1.1e-3",
@@ -135,6 +137,11 @@ def main():
         k = args.index("--rest-at")
         rest_at = args[k + 1]
         del args[k:k + 2]
+    looser = None
+    if "--looser" in args:
+        k = args.index("--looser")
+        looser = float(args[k + 1])
+        del args[k:k + 2]
     grainflow = args[0] if args else str(HERE.parents[1] / "grainflow")
     with tempfile.TemporaryDirectory() as tmp:
         tmpdir = pathlib.Path(tmp)
@@ -156,7 +163,8 @@ def main():
                       f"solid fraction {phi:.3f} (make_packings.py --sedimented)")
             print(f"sedimented: {len(r)} spheres, interior solid fraction {phi:.4f}", flush=True)
             return
-        for name, mu in (("dense", 0.0), ("loose", 1.0)):
+        pours = (("dense", 0.0), ("loose", 1.0)) if looser is None else ((f"poured-mu{looser:g}", looser),)
+        for name, mu in pours:
             x, r = settle(grainflow, f"{name}-pour", mu, f"""generator = "random"
 min = [0.0, 0.0, 0.0]
 max = [{W}, {T}, {FILL}]

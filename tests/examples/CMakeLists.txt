@@ -9,7 +9,8 @@ target_compile_definitions(example_long_tests PRIVATE GRAINFLOW_FALLBACK_SOURCE_
 gtest_discover_tests(example_long_tests WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS long TIMEOUT 600 ENVIRONMENT "GRAINFLOW_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 
-# The 3D immersed column collapse, loose against dense (about 25 s of CPU; ctest -L long).
+# The 3D immersed column collapse, loose against dense (about 25 s of CPU), and the critical state of its
+# spheres in a shear cell (about 50 s of CPU); ctest -L long.
 add_executable(immersed_collapse_tests test_immersed_collapse.cpp)
 target_link_libraries(immersed_collapse_tests PRIVATE grainflow::sim grainflow::io GTest::gtest_main grainflow_warnings)
 target_compile_definitions(immersed_collapse_tests PRIVATE GRAINFLOW_FALLBACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -18,15 +18,21 @@
 // one; (2) dense -37.2 Pa, met; loose -15.8 Pa, not met (the wrong sign), against rest-state means of
 // +11.6 / -0.5 Pa (loose / dense); (3) met early: fronts at 1 s 6.4 (loose) and 3.3 mm (dense). The 3D model, like the
 // 2D one, does not reproduce (1) nor the loose half of (2): the loose packing dilates when it fails,
-// as the dense one does, only less (README, "Why the loose column does not contract"); this test
+// as the dense one does, only less (README, "Why the loose column does not contract"; measured since:
+// the loose pour is at the model's critical state, not below it, README "Why the factor two is not
+// reproduced: measured"); this test
 // checks what it does reproduce, on runs shortened to 1 s: the dense half of (2) and (3) read at a
 // fixed time, and that the dense column dilates where it fails (the mechanism Rondon et al. give for
 // its negative pore pressure). 24 s of CPU for the two runs (one thread, 2026-12-13 23:25 UTC, load 9:
 // 139 s wall).
+// The second test (CriticalState3d, below) measures the critical state of the same spheres in a shear cell.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <string>
+#include <vector>
 
 #include "example_support.hpp"
 
@@ -107,7 +113,9 @@ Collapse3d run_collapse(const std::string& packing, double end) {
 TEST(ImmersedCollapse3dExample, DenseColumnDilatesSucksLiquidInAndFlowsSlowerThanTheLooseOne) {
   const Collapse3d loose = run_collapse("loose", 1.0), dense = run_collapse("dense", 1.0);
   // The packings are the experiment's (Rondon et al.: loose 0.55, dense 0.60, as the task quotes
-  // them; the frictional spheres' critical state lies between, about 0.58): checked on the slab's core
+  // them; the frictional spheres' critical state lies between, about 0.58; measured for these spheres
+  // in a sheared cell, examples/immersed-collapse-3d/critical_state.py: 0.58-0.585, 0.56 within 1.5 d
+  // of a rough moving wall, so the loose pour is at it rather than below): checked on the slab's core
   // (one diameter from its faces, 3 mm from the walls, floor and top; on this test's 30^3 grid), measured
   // 0.576 and 0.625 (0.571 and 0.618 on make_packings.py's finer grid).
   ASSERT_LT(loose.core_start, 0.58);
@@ -127,4 +135,83 @@ TEST(ImmersedCollapse3dExample, DenseColumnDilatesSucksLiquidInAndFlowsSlowerTha
   // at most 0.8 of the loose one's advance.
   EXPECT_LT(dense.front.back() - W, 0.8 * (loose.front.back() - W));
   EXPECT_GT(dense.front.back(), W + 1e-3);  // but it did flow
+}
+
+namespace {
+// The solid fraction covered by the spheres of f in the rings 8.5 mm <= r < 11 mm and 11 mm <= r < 13.5 mm
+// about the shear cell's axis, 2 mm < z < 9 mm (below its surface everywhere), sampled on a 0.25 mm grid;
+// examples/immersed-collapse-3d/critical_state.py measures the same rings on a 0.2 mm grid.
+struct Rings {
+  double inner = 0, middle = 0;
+};
+
+Rings ring_fractions(const Frame& f) {
+  constexpr double h = 0.25e-3, R = 0.0135, z0 = 0.002, z1 = 0.009, r_in = 0.0085, r_mid = 0.011;
+  const int n = int(std::ceil(2 * R / h)), nz = int(std::ceil((z1 - z0) / h));
+  std::vector<char> hit(std::size_t(n) * n * nz, 0);
+  const auto cell = [&](double v, double lo, int m) { return std::clamp(int(std::floor((v - lo) / h)), 0, m - 1); };
+  for (std::size_t s = 0; s < f.size(); ++s) {
+    const Vec3& c = f.x[s];
+    const double r = f.r[s];
+    if (c.z() + r < z0 || c.z() - r > z1) continue;
+    for (int i = cell(c.x() - r, -R, n); i <= cell(c.x() + r, -R, n); ++i)
+      for (int j = cell(c.y() - r, -R, n); j <= cell(c.y() + r, -R, n); ++j)
+        for (int k = cell(c.z() - r, z0, nz); k <= cell(c.z() + r, z0, nz); ++k) {
+          const Vec3 p(-R + (i + 0.5) * h, -R + (j + 0.5) * h, z0 + (k + 0.5) * h);
+          if ((p - c).squaredNorm() < r * r) hit[(std::size_t(i) * n + j) * nz + k] = 1;
+        }
+  }
+  long covered[2] = {0, 0}, total[2] = {0, 0};
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const double rho = std::hypot(-R + (i + 0.5) * h, -R + (j + 0.5) * h);
+      const int ring = rho >= r_in && rho < r_mid ? 0 : rho >= r_mid && rho < R ? 1 : -1;
+      if (ring < 0) continue;
+      for (int k = 0; k < nz; ++k) covered[ring] += hit[(std::size_t(i) * n + j) * nz + k], ++total[ring];
+    }
+  return {double(covered[0]) / double(total[0]), double(covered[1]) / double(total[1])};
+}
+
+std::vector<Frame> run_shear_cell(const std::vector<std::string>& overrides, const std::string& tag) {
+  const fs::path dir = scratch_root() / ("shear-cell-" + tag);
+  fs::remove_all(dir);
+  sim::Case c = sim::load_case(source_dir() + "/examples/immersed-collapse-3d/shear-cell.toml", overrides);
+  sim::RunSettings s;
+  s.output_dir = dir.string();
+  s.quiet = true;
+  sim::run_case(c, s);
+  return read_frames(dir.string());
+}
+}  // namespace
+
+// The critical state of the example's spheres (examples/immersed-collapse-3d/README.md, "Why the factor
+// two is not reproduced: measured"), shortened: the annular shear cell of critical_state.py (1350 spheres,
+// mu = 0.5, a rough inner cylinder turning at 1.25 rad/s, the grains' weight confining them at 0-170 Pa,
+// dry) sheared 0.35 s from the dense pour (poured frictionless, as dense.csv). A packing denser than the
+// critical state dilates when sheared, down to the critical fraction (the critical-state concept: Schofield
+// & Wroth 1968; for frictional spheres at mu = 0.5 about 0.58-0.59, as the README recalls it); the loose
+// pour (poured at mu = 1, as loose.csv) is at it: sheared 2 s it keeps its fraction in these rings (0.562
+// -> 0.560 and 0.581 -> 0.585, full run in the README), so the dense pour must end at the loose pour's
+// fraction. Tolerance 0.015: three times the rings' fluctuation in steady shear (standard deviation
+// 0.004-0.006 over 1-2.3 s, README). Measured here (0.25 mm grid; 2026-12-14 02:35 UTC): the loose pour
+// 0.561 (inner ring) and 0.578 (next ring), the dense pour 0.630 -> 0.555 and 0.629 -> 0.585. 51 s of CPU
+// (one thread, 138 s wall at load 16).
+TEST(CriticalState3d, ShearedDensePourDilatesToTheLoosePoursSolidFraction) {
+  const Rings loose =
+      ring_fractions(run_shear_cell({"grains[0].file=cell-loose.csv", "time.end=0.001"}, "loose").front());
+  const auto dense = run_shear_cell({}, "dense");
+  const Rings start = ring_fractions(dense.front()), end = ring_fractions(dense.back());
+  std::printf(
+      "[shear cell] solid fraction, ring by the turning cylinder / next ring: loose pour %.4f / %.4f; dense "
+      "pour %.4f / %.4f -> %.4f / %.4f after %.2f s of shear\n",
+      loose.inner, loose.middle, start.inner, start.middle, end.inner, end.middle, dense.back().time - 0.05);
+  ASSERT_NEAR(dense.back().time, 0.4, 1e-9);
+  // The dense pour starts well above the loose one (0.63 against 0.56-0.58) and dilates.
+  EXPECT_GT(start.inner - loose.inner, 0.04);
+  EXPECT_GT(start.middle - loose.middle, 0.03);
+  EXPECT_GT(start.inner - end.inner, 0.04);
+  EXPECT_GT(start.middle - end.middle, 0.03);
+  // It ends at the loose pour's fraction: the loose pour is at the critical state, not below it.
+  EXPECT_NEAR(end.inner, loose.inner, 0.015);
+  EXPECT_NEAR(end.middle, loose.middle, 0.015);
 }
