@@ -2,3 +2,4 @@
 add_subdirectory(fluid)
 add_subdirectory(grains)
 add_subdirectory(coupling)
+add_subdirectory(io)

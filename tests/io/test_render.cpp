@@ -1,7 +1,6 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -100,21 +99,31 @@ TEST(Render, TwoDimensionalPictureHasWhiteBackgroundAndCircleColours) {
   EXPECT_LT(seg[0], 100);
 }
 
-TEST(Render, ManyCirclesAreFast) {
+// The fraction of pixels that differ from the picture's corner (the background).
+double drawn_fraction(const RgbaImage& img) {
+  const auto bg = img.pixel(0, 0);
+  long drawn = 0;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) drawn += img.pixel(x, y) != bg;
+  return double(drawn) / (double(img.width) * img.height);
+}
+
+// Large scenes are drawn whole (how fast: bench/io/bench_render.cpp, docs/performance.md): 1e5 disks
+// packed in a box cover most of the picture, and the colour bar spans low to high.
+TEST(Render, ManyCirclesAreDrawn) {
   const Scene2D s = box_of_disks(400, 250, 1e-3);  // 1e5 disks
   RenderOptions o;
   o.width_px = 1600;
   o.field_name = "height [m]";
   o.title = "100000 disks";
-  const auto t0 = std::chrono::steady_clock::now();
   const RgbaImage img = render(s, o);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   write_png((out_dir() / "many_disks.png").string(), img);
-  std::cout << "rendered " << s.centers.size() << " disks in " << seconds << " s\n";
-  EXPECT_LT(seconds, 5.0);
+  const double drawn = drawn_fraction(img);
+  std::cout << "1e5 disks: " << drawn << " of the pixels drawn\n";
+  EXPECT_GT(drawn, 0.3);
 }
 
-TEST(Render, ManySpheresAreFast) {
+TEST(Render, ManySpheresAreDrawn) {
   Scene3D s;
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -127,12 +136,11 @@ TEST(Render, ManySpheresAreFast) {
   o.width_px = 1600;
   o.view = View3D::oblique();
   o.field_name = "z [m]";
-  const auto t0 = std::chrono::steady_clock::now();
   const RgbaImage img = render(s, o);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::cout << "rendered " << s.centers.size() << " spheres in " << seconds << " s\n";
-  EXPECT_LT(seconds, 10.0);
   write_png((out_dir() / "many_spheres.png").string(), img);
+  const double drawn = drawn_fraction(img);
+  std::cout << "1e5 spheres: " << drawn << " of the pixels drawn\n";
+  EXPECT_GT(drawn, 0.3);
 }
 
 TEST(Render, SpheresInThreeDimensionsAreDepthSortedAndShaded) {

@@ -1,0 +1,3 @@
+# Picture rendering (Google Benchmark): scenes of 1e4-1e5 disks and spheres.
+add_executable(bench_render bench_render.cpp)
+target_link_libraries(bench_render PRIVATE grainflow::io benchmark::benchmark grainflow_warnings)
