@@ -191,7 +191,8 @@ std::vector<Frame> run_shear_cell(const std::vector<std::string>& overrides, con
 // critical state dilates when sheared, down to the critical fraction (the critical-state concept: Schofield
 // & Wroth 1968; for frictional spheres at mu = 0.5 about 0.58-0.59, as the README recalls it); the loose
 // pour (poured at mu = 1, as loose.csv) is at it: sheared 2 s it keeps its fraction in these rings (0.562
-// -> 0.560 and 0.581 -> 0.585, full run in the README), so the dense pour must end at the loose pour's
+// -> 0.560 and 0.581 -> 0.585, full run in the README; not rerun here, where only the dense pour is
+// sheared and compared with the loose pour as poured), so the dense pour must end at the loose pour's
 // fraction. Tolerance 0.015: three times the rings' fluctuation in steady shear (standard deviation
 // 0.004-0.006 over 1-2.3 s, README). Measured here (0.25 mm grid; 2026-12-14 02:35 UTC): the loose pour
 // 0.561 (inner ring) and 0.578 (next ring), the dense pour 0.630 -> 0.555 and 0.629 -> 0.585. 51 s of CPU

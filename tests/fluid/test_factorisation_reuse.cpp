@@ -553,7 +553,7 @@ TEST(FactorisationReuse, RestartWhileBackingOffIsBitForBit) {
     const StepReport r = straight->step(stripe_dt);
     if (n >= saved_at) iterations_straight.push_back(r.n_linear_iterations);
     if (n + 1 == saved_at) {
-      EXPECT_GE(straight->linear_solver().n_backoff_solves(), 4) << "not backing off when saved";
+      EXPECT_GE(straight->linear_solver().n_backoff_solves(), 4) << "no back-off solves before the save";
       straight->save(checkpoint);
       backoff_solves_saved = straight->linear_solver().n_backoff_solves();
     }

@@ -52,7 +52,7 @@ void expect_translation_stops() {
   for (std::size_t p = 0; p < x0.size(); ++p)
     for (int a = 0; a < dim; ++a) EXPECT_NEAR(s.boundaries.points[p][a], x0[p][a] + V[a] * s.time, 1e-14);
   EXPECT_EQ(s.boundaries.velocity_at(gate, x0[0]), V);
-  s.step(dt);  // holds t1
+  ASSERT_EQ(s.step(dt).n_substeps, 3) << "the end must fall inside a sub-step";  // holds t1
   const std::vector<Vec> at_end = s.boundaries.points;
   for (std::size_t p = 0; p < x0.size(); ++p)
     for (int a = 0; a < dim; ++a) EXPECT_NEAR(at_end[p][a], x0[p][a] + V[a] * t1, 1e-14) << "point " << p;
@@ -73,7 +73,8 @@ void expect_rotation_stops() {
   Spin omega = Spin::Zero();
   omega[Dim<dim>::n_spin - 1] = w;  // about z
   s.boundaries.set_motion(blade, Vec::Zero(), omega, Vec::Zero(), t1);
-  for (int k = 0; k < 51; ++k) s.step(dt);
+  for (int k = 0; k < 50; ++k) s.step(dt);
+  ASSERT_EQ(s.step(dt).n_substeps, 3) << "the end must fall inside a sub-step";  // holds t1
   const std::vector<Vec> at_end = s.boundaries.points;
   // the tip started at (0.1, 0): its angle is w (t1 - t0), its distance to the axis 0.1
   EXPECT_NEAR(std::atan2(at_end[1][1], at_end[1][0]), w * t1, 1e-13);
@@ -204,3 +205,4 @@ TEST(MotionEnd, ClusterOnABeltStopsWithIt3D) { expect_rider_stops<3>(); }
 TEST(MotionEnd, SaveAndLoadBeforeTheEndContinueBitForBit2D) { expect_restart_across_the_end<2>(10); }
 TEST(MotionEnd, SaveAndLoadBeforeTheEndContinueBitForBit3D) { expect_restart_across_the_end<3>(10); }
 TEST(MotionEnd, SaveAndLoadAfterTheEndContinueBitForBit2D) { expect_restart_across_the_end<2>(25); }
+TEST(MotionEnd, SaveAndLoadAfterTheEndContinueBitForBit3D) { expect_restart_across_the_end<3>(25); }

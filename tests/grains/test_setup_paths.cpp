@@ -63,23 +63,31 @@ TEST(SetUpPaths, SameRunWithOneOrTwoThreads3D) {
 #endif
 
 TEST(SetUpPaths, ContactArraysCarryTheLawsSolverData) {
-  const GrainSystem<3> s = pile(8);
-  const auto& cs = s.contacts();
-  const double slop = s.parameters.allowed_overlap * s.parameters.tolerance_absolute;
-  ASSERT_GT(slop, 0.0);
-  int open = 0, resting = 0, walls = 0;
-  for (std::size_t c = 0; c < cs.size(); ++c) {
-    const double g = cs.gap[c];
-    const double target = g > 0.0 ? g : (g > -slop ? 0.0 : g + slop);
-    ASSERT_EQ(cs.target_gap[c], target) << "contact " << c << ", gap " << g;
-    ASSERT_EQ(cs.mu[c], 0.3) << "contact " << c;  // grains and the box's tag have material 0
-    ASSERT_GT(cs.w_nn[c], 0.0) << "contact " << c;
-    open += g > 0.0;
-    resting += g <= 0.0 && g > -slop;
-    walls += cs.body_b[c] < 0;
+  // Read after one step, then after the next: the copy is made again for every sub-step's contacts
+  // (a copy made only once would leave the first read's data beside the second step's gaps). The
+  // target-gap formula is the unhalved sub-step's, so the steps read must not halve.
+  GrainSystem<3> s = pile(7);
+  for (int read = 0; read < 2; ++read) {
+    SCOPED_TRACE("read " + std::to_string(read));
+    const StepReport rep = s.step(2e-3);
+    ASSERT_EQ(rep.n_halvings, 0);
+    const auto& cs = s.contacts();
+    const double slop = s.parameters.allowed_overlap * s.parameters.tolerance_absolute;
+    ASSERT_GT(slop, 0.0);
+    int open = 0, resting = 0, walls = 0;
+    for (std::size_t c = 0; c < cs.size(); ++c) {
+      const double g = cs.gap[c];
+      const double target = g > 0.0 ? g : (g > -slop ? 0.0 : g + slop);
+      ASSERT_EQ(cs.target_gap[c], target) << "contact " << c << ", gap " << g;
+      ASSERT_EQ(cs.mu[c], 0.3) << "contact " << c;  // grains and the box's tag have material 0
+      ASSERT_GT(cs.w_nn[c], 0.0) << "contact " << c;
+      open += g > 0.0;
+      resting += g <= 0.0 && g > -slop;
+      walls += cs.body_b[c] < 0;
+    }
+    // what the pile exercises: open and resting contacts, walls
+    EXPECT_GT(open, 100);
+    EXPECT_GT(resting, 10);
+    EXPECT_GT(walls, 100);
   }
-  // what the pile exercises: open and resting contacts, walls
-  EXPECT_GT(open, 100);
-  EXPECT_GT(resting, 10);
-  EXPECT_GT(walls, 100);
 }

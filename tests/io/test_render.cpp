@@ -108,8 +108,10 @@ double drawn_fraction(const RgbaImage& img) {
   return double(drawn) / (double(img.width) * img.height);
 }
 
-// Large scenes are drawn whole (how fast: bench/io/bench_render.cpp, docs/performance.md): 1e5 disks
-// packed in a box cover most of the picture, and the colour bar spans low to high.
+// Large scenes are drawn whole (how fast: bench/io/bench_render.cpp, docs/performance.md): the
+// fraction of the picture off the background, measured 0.597 (disks packed in a box) and 0.430
+// (spheres in a slab) on 2026-12-14, must stay within 0.05 and 0.03 of that (losing a tenth of the
+// disks, or of the slab's area, fails).
 TEST(Render, ManyCirclesAreDrawn) {
   const Scene2D s = box_of_disks(400, 250, 1e-3);  // 1e5 disks
   RenderOptions o;
@@ -120,7 +122,7 @@ TEST(Render, ManyCirclesAreDrawn) {
   write_png((out_dir() / "many_disks.png").string(), img);
   const double drawn = drawn_fraction(img);
   std::cout << "1e5 disks: " << drawn << " of the pixels drawn\n";
-  EXPECT_GT(drawn, 0.3);
+  EXPECT_GT(drawn, 0.55);
 }
 
 TEST(Render, ManySpheresAreDrawn) {
@@ -140,7 +142,7 @@ TEST(Render, ManySpheresAreDrawn) {
   write_png((out_dir() / "many_spheres.png").string(), img);
   const double drawn = drawn_fraction(img);
   std::cout << "1e5 spheres: " << drawn << " of the pixels drawn\n";
-  EXPECT_GT(drawn, 0.3);
+  EXPECT_GT(drawn, 0.40);
 }
 
 TEST(Render, SpheresInThreeDimensionsAreDepthSortedAndShaded) {

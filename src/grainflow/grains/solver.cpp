@@ -318,6 +318,8 @@ void GrainSystem<dim>::compute_free_velocity(double h) {
 
 template <int dim>
 void GrainSystem<dim>::detect_contacts(double alert) {
+  // The contacts change size here and the records only in the set-up: nothing may copy between them.
+  contacts_solver_data_stale_ = false;
   const int np = static_cast<int>(particles.size());
   particle_x_.resize(np);
 #pragma omp parallel for schedule(static) if (np > parallel_threshold)

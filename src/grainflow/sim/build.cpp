@@ -205,6 +205,7 @@ void start_motion(const BoundaryCase& b, grains::GrainSystem<dim>& system) {
   if (b.velocity.empty() && b.angular_velocity.empty()) return;
   typename Dim<dim>::Spin w = Dim<dim>::Spin::Zero();
   for (int a = 0; a < Dim<dim>::n_spin && a < int(b.angular_velocity.size()); ++a) w[a] = b.angular_velocity[std::size_t(a)];
+  // the case key's 0 is "never"; the API's end is a time (infinity for never)
   const double end = b.motion_end > 0 ? b.motion_end : std::numeric_limits<double>::infinity();
   system.boundaries.set_motion(system.boundaries.tag(b.name), to_vec<dim>(b.velocity), w, to_vec<dim>(b.centre), end);
 }

@@ -1,6 +1,8 @@
 #include "grainflow/sim/case.hpp"
 
 #include <algorithm>
+#include <charconv>
+#include <string>
 #include <cmath>
 #include <sstream>
 
@@ -8,6 +10,16 @@
 #include "grainflow/coupling/drag.hpp"
 
 namespace grainflow::sim {
+
+namespace {
+// A number as the shortest text that reads back to it (0.1, not 0.10000000000000001): two times an
+// error compares must not print the same.
+std::string shortest(double x) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, x);
+  return std::string(buf, r.ptr);
+}
+}  // namespace
 
 void TimeCase::describe(config::Visitor& v) {
   v.value("dt", dt, {.unit = "s", .doc = "outer time step (output and, later, fluid step); grains sub-step inside it",
@@ -133,10 +145,10 @@ void BoundaryCase::describe(config::Visitor& v) {
   v.value("motion_end", motion_end,
           {.unit = "s", .doc = "time at which the prescribed motion ends (a gate lifted clear of the grains): the "
                                "boundary moves up to it, within the sub-step that holds it, and rests where it got "
-                               "to from then on; 0 = never",
+                               "to from then on; later than motion_start by at least one step; 0 = never",
            .min = 0});
   std::ostringstream times;
-  times << "= " << motion_end << " s is not later than motion_start = " << motion_start << " s";
+  times << "= " << shortest(motion_end) << " s is not later than motion_start = " << shortest(motion_start) << " s";
   v.check("motion_end", motion_end == 0 || motion_end > motion_start, times.str(),
           "give a motion_end after motion_start, or 0 (or no motion_end) for a motion that never ends");
 }
@@ -288,6 +300,21 @@ void Case::validate() const {
     check_length(*this, k + "velocity", b.velocity, d, true);
     check_length(*this, k + "angular_velocity", b.angular_velocity, dim == 2 ? 1 : 3, true);
     check_length(*this, k + "centre", b.centre, d, true);
+    if (b.velocity.empty() && b.angular_velocity.empty()) {
+      if (b.motion_start != 0) fail(*this, k + "motion_start", "is given but the boundary has no prescribed motion",
+                                    "give it a velocity or an angular_velocity, or remove motion_start");
+      if (b.motion_end != 0) fail(*this, k + "motion_end", "is given but the boundary has no prescribed motion",
+                                  "give it a velocity or an angular_velocity, or remove motion_end");
+    }
+    // The start is taken at the step start nearest to motion_start, the end exactly: an end less than
+    // a step after the start could come before the rounded start (no motion at all) or stretch it.
+    if (b.motion_end != 0 && b.motion_end - b.motion_start < time.dt) {
+      std::ostringstream what;
+      what << "= " << shortest(b.motion_end) << " s is less than one step (time.dt = " << shortest(time.dt)
+           << " s) after motion_start = " << shortest(b.motion_start) << " s";
+      fail(*this, k + "motion_end", what.str(),
+           "the start is taken at the step start nearest to motion_start: leave at least one step between them");
+    }
   }
   if (fluid.enabled() && !grains.empty()) {  // coupled: the grains give the porosity and the drag
     if (fluid.steady)
