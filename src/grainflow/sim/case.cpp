@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <charconv>
-#include <string>
 #include <cmath>
 #include <sstream>
+#include <string>
 
 #include "grainflow/core/error.hpp"
 #include "grainflow/coupling/drag.hpp"
@@ -307,7 +307,8 @@ void Case::validate() const {
                                   "give it a velocity or an angular_velocity, or remove motion_end");
     }
     // The start is taken at the step start nearest to motion_start, the end exactly: an end less than
-    // a step after the start could come before the rounded start (no motion at all) or stretch it.
+    // a step after the start could come before the rounded start (no motion at all) or more than
+    // double the motion; a longer one moves for its span to within half a step.
     if (b.motion_end != 0 && b.motion_end - b.motion_start < time.dt) {
       std::ostringstream what;
       what << "= " << shortest(b.motion_end) << " s is less than one step (time.dt = " << shortest(time.dt)
