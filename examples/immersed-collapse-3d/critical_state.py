@@ -26,15 +26,14 @@ same steady fraction there. `--measure-only` measures the runs already in the ou
 About 120 s (loose) and 200 s (dense) of CPU, one thread (README.md lists the results).
 """
 import argparse
-import base64
 import math
 import pathlib
-import struct
 import subprocess
 import sys
-import xml.etree.ElementTree as ET
 
 import numpy as np
+
+from make_packings import read_vtp_arrays, write_csv  # this folder's packing tools
 
 RI, RO, DEPTH, WALL_TOP = 0.008, 0.018, 0.001, 0.07
 TEETH_IN, TEETH_OUT = 12, 28
@@ -121,25 +120,6 @@ def random_fill(path):
     write_csv(path, [p for p, _ in placed], [r for _, r in placed])
 
 
-def write_csv(path, x, r):
-    with open(path, "w") as f:
-        f.write("x,y,z,r\n")
-        for (px, py, pz), pr in zip(x, r):
-            f.write(f"{px:.9e},{py:.9e},{pz:.9e},{pr:.9e}\n")
-
-
-def read_vtp(path):
-    """Every point array of a grains_*.vtp written by grainflow, by name (make_packings.py's reader
-    returns the centres and radii only; the velocities are needed here)."""
-    out = {}
-    for da in ET.parse(path).getroot().iter("DataArray"):
-        raw = base64.b64decode(da.text.strip())
-        n = struct.unpack("<Q", raw[:8])[0]
-        a = np.frombuffer(raw[8:8 + n], dtype={"Float64": np.float64, "Int32": np.int32}.get(da.get("type"), np.uint8))
-        out.setdefault(da.get("Name"), a.reshape(-1, int(da.get("NumberOfComponents", "1"))))
-    return out
-
-
 H = 0.2e-3  # sampling grid of the solid fraction
 AX = np.arange(-RO, RO + H / 2, H)
 AZ = np.arange(0.0, 0.025, H)
@@ -213,7 +193,7 @@ def main():
         (work / f"{prep}-pour.toml").write_text(case(mu, "fill.csv", 0.6, interval=0.6))
         subprocess.run([a.grainflow, "run", str(work / f"{prep}-pour.toml"), "-o", str(work / f"{prep}-pour"),
                         "--quiet"], check=True)
-        g = read_vtp(work / f"{prep}-pour" / "grains_000001.vtp")
+        g = read_vtp_arrays(work / f"{prep}-pour" / "grains_000001.vtp")
         write_csv(work / f"{prep}-settled.csv", g["Points"][:, :3], g["radius"][:, 0])
         (work / f"{prep}-shear.toml").write_text(case(0.5, f"{prep}-settled.csv", rest + a.shear, a.omega, rest))
         subprocess.run([a.grainflow, "run", str(work / f"{prep}-shear.toml"), "-o", str(work / f"{prep}-shear"),
@@ -239,7 +219,7 @@ def report(work, prep, mu, omega, rest, interval=0.1):
     rows = []
     frames = sorted((work / f"{prep}-shear").glob("grains_*.vtp"))
     for f in frames:
-        g = read_vtp(f)
+        g = read_vtp_arrays(f)
         t = interval * int(f.stem.split("_")[1])
         rows.append([t] + measure(g["Points"][:, :3], g["radius"][:, 0]))
         print("  t = %.1f s (tips travelled %4.1f d): %.4f %.4f %.4f, surface %.2f mm" %
@@ -248,7 +228,7 @@ def report(work, prep, mu, omega, rest, interval=0.1):
     late = a[a[:, 0] > rest + 0.65]
     print("  at the start: %.4f %.4f %.4f; mean from t = %.2f s on: %.4f %.4f %.4f (std %.4f %.4f %.4f)" %
           (*a[0, 1:4], rest + 0.7, *late[:, 1:4].mean(0), *late[:, 1:4].std(0)))
-    g = read_vtp(frames[-1])
+    g = read_vtp_arrays(frames[-1])
     print("  azimuthal speed at the end in the bands: " +
           ", ".join(f"{1e3 * s:.2f}" for s in speed_profile(g["Points"][:, :3], g["velocity"][:, :3])) + " mm/s")
     np.savetxt(work / f"{prep}.csv", a, delimiter=",", comments="",

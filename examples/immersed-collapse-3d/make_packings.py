@@ -37,14 +37,20 @@ SED_COUNT = 1200            # --sedimented: a random fill of the tank's depth ho
 HERE = pathlib.Path(__file__).resolve().parent
 
 
-def read_vtp(path):
-    """Points and radii of a grains_*.vtp written by grainflow (inline base64, UInt64 header)."""
+def read_vtp_arrays(path):
+    """Every point array of a grains_*.vtp written by grainflow (inline base64, UInt64 header), by name."""
     out = {}
     for da in ET.parse(path).getroot().iter("DataArray"):
         raw = base64.b64decode(da.text.strip())
         n = struct.unpack("<Q", raw[:8])[0]
         a = np.frombuffer(raw[8:8 + n], dtype={"Float64": np.float64, "Int32": np.int32}.get(da.get("type"), np.uint8))
         out.setdefault(da.get("Name"), a.reshape(-1, int(da.get("NumberOfComponents", "1"))))
+    return out
+
+
+def read_vtp(path):
+    """Centres and radii of a grains_*.vtp written by grainflow."""
+    out = read_vtp_arrays(path)
     return out["Points"][:, :3], out["radius"][:, 0]
 
 
@@ -81,9 +87,10 @@ material = "glass"
     return read_vtp(out / "grains_000001.vtp")
 
 
-def write_csv(path, x, r, comment):
+def write_csv(path, x, r, comment=None):
     with open(path, "w") as f:
-        f.write(f"# {comment}\n")
+        if comment is not None:
+            f.write(f"# {comment}\n")
         f.write("x,y,z,r\n")
         for (px, py, pz), pr in zip(x, r):
             f.write(f"{px:.9e},{py:.9e},{pz:.9e},{pr:.9e}\n")

@@ -83,17 +83,25 @@ std::vector<double> state(const Solver<dim>& s) {
   return x;
 }
 
-// A 2D channel (inflow on "left", open "right", walls), Navier-Stokes with porosity and drag that
-// change in time: every term of the VANS matrix moves from step to step, as in a coupled run.
-std::unique_ptr<Solver<2>> channel(const mesh::Mesh<2>& mesh, bool reuse) {
+// A 2D channel (viscosity 0.01, inflow 1 m/s on "left", open "right", walls) with the given reuse
+// setting and linear solver.
+std::unique_ptr<Solver<2>> channel(const mesh::Mesh<2>& mesh, bool reuse, std::unique_ptr<LinearSolver> lu) {
   Parameters<2> par;
   par.viscosity = 0.01;
   par.reuse_factorisation = reuse;
-  auto s = std::make_unique<Solver<2>>(mesh, par);
+  auto s = std::make_unique<Solver<2>>(mesh, par, std::move(lu));
   s->set_wall("top");
   s->set_wall("bottom");
   s->set_velocity("left", Vec<2>(1.0, 0.0));
   s->set_open("right", 0.0);
+  return s;
+}
+
+// The channel with the default solver and a sheared initial flow, for Navier-Stokes with porosity and
+// drag that change in time (set_fields): every term of the VANS matrix moves from step to step, as in
+// a coupled run.
+std::unique_ptr<Solver<2>> channel(const mesh::Mesh<2>& mesh, bool reuse) {
+  auto s = channel(mesh, reuse, make_default_linear_solver());
   s->set_velocity_field([](const Vec<2>& x) { return Vec<2>(1 + 0.5 * std::sin(M_PI * x[0]) * x[1], 0.0); });
   return s;
 }
@@ -364,19 +372,8 @@ type = "wall"
 
   const auto mesh = mesh::structured_box<2>(Vec<2>(0, 0), Vec<2>(1, 1), {8, 8});
   ASSERT_TRUE(Parameters<2>{}.reuse_factorisation) << "reuse is no longer the default: update this test";
-  auto without = [&](bool reuse, std::unique_ptr<LinearSolver> linear) {
-    Parameters<2> par;
-    par.viscosity = 0.01;
-    par.reuse_factorisation = reuse;
-    auto s = std::make_unique<Solver<2>>(mesh, par, std::move(linear));
-    s->set_wall("top");
-    s->set_wall("bottom");
-    s->set_velocity("left", Vec<2>(1.0, 0.0));
-    s->set_open("right", 0.0);
-    return s;
-  };
-  auto inactive = without(true, std::make_unique<FactorisingEverySolve>());
-  auto off = without(false, make_default_linear_solver()), on = without(true, make_default_linear_solver());
+  auto inactive = channel(mesh, true, std::make_unique<FactorisingEverySolve>());
+  auto off = channel(mesh, false, make_default_linear_solver()), on = channel(mesh, true, make_default_linear_solver());
   for (int n = 0; n < 10; ++n) {
     const double t = (n + 1) * 0.02;
     for (Solver<2>* s : {inactive.get(), off.get(), on.get()}) {
@@ -389,7 +386,7 @@ type = "wall"
   if (petsc_available()) {  // and PETSc itself
     LinearSolverOptions o;
     o.solver = "petsc";
-    auto petsc = without(true, make_linear_solver(o, 2));
+    auto petsc = channel(mesh, true, make_linear_solver(o, 2));
     EXPECT_NO_THROW(petsc->step(0.02));
   }
 }
@@ -467,18 +464,6 @@ class ReuseWithBackoff : public LinearSolver {
   UmfpackSolver lu_;
 };
 
-std::unique_ptr<Solver<2>> striped_channel(const mesh::Mesh<2>& mesh, bool reuse, std::unique_ptr<LinearSolver> lu) {
-  Parameters<2> par;
-  par.viscosity = 0.01;
-  par.reuse_factorisation = reuse;
-  auto s = std::make_unique<Solver<2>>(mesh, par, std::move(lu));
-  s->set_wall("top");
-  s->set_wall("bottom");
-  s->set_velocity("left", Vec<2>(1.0, 0.0));
-  s->set_open("right", 0.0);
-  return s;
-}
-
 }  // namespace
 
 // 40 steps with the stripes moving, then 50 with them at rest. Moving: without the back-off GMRES
@@ -488,9 +473,9 @@ std::unique_ptr<Solver<2>> striped_channel(const mesh::Mesh<2>& mesh, bool reuse
 // longest length (32 solves) and the last 15 steps reuse the factorisation without backing off.
 TEST(FactorisationReuse, BacksOffWhileThePenalisationMovesAndReleases) {
   const auto mesh = mesh::structured_box<2>(Vec<2>(0, 0), Vec<2>(1, 1), {10, 10});
-  auto direct = striped_channel(mesh, false, make_default_linear_solver());
-  auto backoff = striped_channel(mesh, true, std::make_unique<ReuseWithBackoff>(true));
-  auto plain = striped_channel(mesh, true, std::make_unique<ReuseWithBackoff>(false));
+  auto direct = channel(mesh, false, make_default_linear_solver());
+  auto backoff = channel(mesh, true, std::make_unique<ReuseWithBackoff>(true));
+  auto plain = channel(mesh, true, std::make_unique<ReuseWithBackoff>(false));
   const int moving = 40, resting = 50, last = 15;
   double bound = 0, shift = 0;
   long gave_up = 0, iterations_backoff = 0, iterations_plain = 0;
@@ -542,8 +527,8 @@ TEST(FactorisationReuse, BacksOffWhileThePenalisationMovesAndReleases) {
 // factorisation again: their iteration counts would differ.
 TEST(FactorisationReuse, RestartWhileBackingOffIsBitForBit) {
   const auto mesh = mesh::structured_box<2>(Vec<2>(0, 0), Vec<2>(1, 1), {10, 10});
-  auto straight = striped_channel(mesh, true, make_default_linear_solver());
-  auto restarted = striped_channel(mesh, true, make_default_linear_solver());
+  auto straight = channel(mesh, true, make_default_linear_solver());
+  auto restarted = channel(mesh, true, make_default_linear_solver());
   const int saved_at = 17, n_steps = 40;
   std::stringstream checkpoint;
   std::vector<int> iterations_straight, iterations_restarted;
