@@ -23,3 +23,6 @@ gf_add_test(dense_semiresolved_tests SOURCES test_dense_semiresolved.cpp LIBS gr
 # Grains whose body crosses a periodic face: volume, periodicity and the array's drag across a face
 # (test_periodic_transfer.cpp, about 14 s of CPU on a loaded machine).
 gf_add_test(periodic_transfer_tests SOURCES test_periodic_transfer.cpp LIBS grainflow::coupling)
+# The fluid's force on fixed grain sets: a fixed packed bed against its momentum balance and the drag law,
+# a towed fixed grain at the unresolved scale (test_fixed_sets.cpp, a few seconds of CPU).
+gf_add_test(fixed_set_force_tests SOURCES test_fixed_sets.cpp LIBS grainflow::coupling)

@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "grainflow/core/error.hpp"
+#include "grainflow/coupling/drag.hpp"
 #include "grainflow/fluid/linear_solver.hpp"
 #include "grainflow/fluid/solver.hpp"
 #include "grainflow/grains/grain_system.hpp"
@@ -519,4 +520,88 @@ tag = "bed"
       }
     }
   }
+}
+
+// The fluid's force on fixed sets in monitors.csv (coupling::CoupledStepper::fixed_fluid_force;
+// docs/coupling.md, "The fluid's force on fixed sets"): the fixed bed of the test above (tag "bed") and
+// one fixed bead towed across the box at 10 cm/s (tag "probe"). Columns fluid_force_<tag>_x, _y and
+// fluid_torque_<tag>_z after the fluid boundaries' fluid_force_<name>_*; zero in the row of t = 0 (no step
+// yet, as the contacts' force_<tag>_*). A run cut at 0.04 s and restarted to 0.08 s gives the same bytes
+// in checkpoint.bin and every row of the new columns bit for bit (the force is recomputed every step from
+// the state: nothing new in the checkpoint). Physics, loosely (the verification is
+// tests/coupling/test_fixed_sets.cpp): in the first step the beads above are still far and the water at
+// rest in its hydrostatic pressure, so the bed's fluid force is Archimedes' 18 pi r^2 rho_f g upward
+// (the P1 pressure holds the hydrostatic field exactly; but the beads start to fall in that step, their drag
+// handing part of their weight to the pressure, and the probe towed 1 cm above the bed pushes the water
+// (rho V^2 / 2 = 5 Pa): 1e-3 relative, measured 3.3e-4, 2.5e-5 with the probe towed at 1 cm/s), and the towed
+// probe's drag opposes its motion in every step (the free beads falling past it stir the water at a few
+// cm/s: checked at a tow speed of 10 cm/s).
+TEST(CoupledRun, FixedSetsFluidForceIsReportedAndRestartsExactly) {
+  const std::string text = std::string(rain_2d) + R"(
+[[grains]]
+generator = "lattice"
+min = [0.0005, 0.0001]
+max = [0.0195, 0.0012]
+radius = 5e-4
+fixed = true
+tag = "bed"
+[[grains]]
+generator = "single"
+position = [0.004, 0.012]
+radius = 5e-4
+fixed = true
+velocity = [0.1, 0.0]
+tag = "probe"
+)";
+  const std::string path = write_case("fixed-fluid-force", text);
+  const std::string a = scratch("fixed-fluid-force-straight"), b = scratch("fixed-fluid-force-restarted");
+  sim::run_case(sim::load_case(path, {"time.end=0.08"}), quiet(a));
+  sim::run_case(sim::load_case(path, {"time.end=0.04"}), quiet(b));
+  sim::restart_run(b, {"time.end=0.08"}, quiet(b));
+  expect_same_bytes(a + "/checkpoint.bin", b + "/checkpoint.bin");
+  const auto ma = io::read_monitor_csv(a + "/monitors.csv"), mb = io::read_monitor_csv(b + "/monitors.csv");
+  ASSERT_EQ(ma.rows.size(), 41u);
+  ASSERT_EQ(mb.rows.size(), 41u);
+  const std::vector<std::string> columns = {"fluid_force_bed_x",   "fluid_force_bed_y",   "fluid_torque_bed_z",
+                                            "fluid_force_probe_x", "fluid_force_probe_y", "fluid_torque_probe_z"};
+  for (const auto& c : columns) {
+    EXPECT_EQ(ma.column(c), mb.column(c)) << c;
+    EXPECT_EQ(ma.column(c).front(), 0.0) << c << " at t = 0";
+  }
+  // after the fluid boundaries' columns, in the order of the sets
+  const auto at = [&](const std::string& c) { return std::find(ma.columns.begin(), ma.columns.end(), c) - ma.columns.begin(); };
+  EXPECT_LT(at("fluid_force_walls_y"), at("fluid_force_bed_x"));
+  EXPECT_EQ(at("fluid_force_bed_x") + 3, at("fluid_force_probe_x"));
+  const double r = 5e-4, rho = 1000.0, mu = 1e-3, g = 9.81, V = 0.1;
+  const double archimedes = 18 * std::numbers::pi * r * r * rho * g;
+  const double bed_first = ma.column("fluid_force_bed_y")[1];
+  std::printf("[coupled fixed sets] bed's fluid force in step 1 / Archimedes = %.8f; probe's drag / law at V:", bed_first / archimedes);
+  EXPECT_NEAR(bed_first / archimedes, 1.0, 1e-3);
+  // Di Felice's drag (the case's coupling.drag) at the tow speed in clear water, per unit depth in 2D
+  // (beta_p times 1.5 / d, coupled_stepper.hpp), printed for scale: the probe's own volume in the porosity
+  // (eps^(1 - chi) at its nodes) and its pressure-gradient force move it from there.
+  const double law = coupling::exchange_coefficient(coupling::DragLaw::di_felice, 2 * r, 1.0, V, rho, mu) * 1.5 / (2 * r) * V;
+  const auto probe = ma.column("fluid_force_probe_x");
+  for (std::size_t k = 1; k < probe.size(); ++k) {
+    if (k % 10 == 0) std::printf(" %.3f", -probe[k] / law);
+    EXPECT_LT(probe[k], 0.0) << "row " << k << ": the towed probe's drag opposes its motion";
+  }
+  std::printf("\n");
+}
+
+// A fixed set's tag that is also a fluid boundary's name would give two fluid_force_<name>_* columns of
+// one name in monitors.csv: refused at load, naming the key.
+TEST(CoupledRun, FixedSetTaggedAsAFluidBoundaryIsRefused) {
+  const std::string text = std::string(rain_2d) + R"(
+[[grains]]
+generator = "single"
+position = [0.01, 0.01]
+radius = 5e-4
+fixed = true
+tag = "bottom"
+)";
+  const std::string path = write_case("fixed-tag-fluid-boundary", text);
+  const std::string e = error_of([&] { sim::load_case(path); });
+  EXPECT_NE(e.find("grains[1].tag"), std::string::npos) << e;
+  EXPECT_NE(e.find("fluid boundary's name"), std::string::npos) << e;
 }

@@ -1085,7 +1085,24 @@ void CoupledStepper<dim>::force_step(double dt, CoupledReport& report) {
   }
   exchange_forces(u_grain_, fluid_->velocity(), v_, omega_);
   for (std::size_t q = 0; q < x_.size(); ++q) torque_[q] += inner_torque_[q];
+  sum_fixed_sets(x_);
   hold_forces(dt, 1.0, x_, report);
+}
+
+template <int dim>
+void CoupledStepper<dim>::sum_fixed_sets(const std::vector<Point>& centres) {
+  const auto& g = *grains_;
+  const auto n_groups = static_cast<std::size_t>(g.n_fixed_groups());
+  fixed_force_.assign(n_groups, Point::Zero());
+  fixed_torque_.assign(n_groups, Spin::Zero());
+  if (n_groups == 0) return;
+  for (std::size_t q = 0; q < force_.size(); ++q) {
+    const auto b = static_cast<std::size_t>(g.particles.body[q]);
+    if (!g.bodies.fixed[b]) continue;
+    const std::size_t group = g.bodies.fixed[b] - 1u;
+    fixed_force_[group] += force_[q];
+    fixed_torque_[group] += Dim<dim>::cross_to_spin(centres[q] - g.bodies.x[b], force_[q]) + torque_[q];
+  }
 }
 
 template <int dim>
@@ -1277,6 +1294,13 @@ CoupledReport CoupledStepper<dim>::step_predictor_corrector(double dt) {
   // (pressure force and fluid velocity at the grain), the drag implicit with weight 1/2:
   //   v^{n+1} = v^n + dt/m (m g + (F_p^n + F_p^{n+1})/2 + beta ((u^n + u^{n+1})/2 - (v^n + v^{n+1})/2)).
   evaluate_fluid_fields();  // at x*
+  if (grains_->n_fixed_groups() > 0) {
+    // The fixed sets' report (fixed_fluid_force): the reaction of this fluid step's exchange, from the
+    // fields at x* with the mid-step velocity v_ the fluid was given (the grains, at x*, give the
+    // centres); exchange_forces below overwrites force_ and torque_ with the grains' trapezoidal mean.
+    exchange_forces(u_grain_, fluid_->velocity(), v_, omega_);
+    sum_fixed_sets(x_);
+  }
   const std::size_t n = x_.size();
   std::vector<Point> u_mean(n);
   for (std::size_t q = 0; q < n; ++q) {

@@ -388,6 +388,18 @@ class CoupledStepper {
   // resolved penalisation's reaction); the predictor-corrector's is the trapezoidal mean.
   const std::vector<Point>& pressure_force() const { return pressure_force_; }
   const std::vector<Spin>& fluid_torque() const { return torque_; }
+  // Per fixed group of the grain system (GrainSystem::set_fixed_group; a case's fixed_tags()), the
+  // fluid's force [N] and torque [N m] on its bodies in the last step: the sum of fluid_force over its
+  // particles, the torque the sum of each body's about its own centre (particles' r x F and their
+  // resolved torque), as GrainSystem::fixed_force reports the contacts'. It is the reaction of what the
+  // fluid step received: the drag at the fluid's end-of-step velocity u^{n+1} and the body's prescribed
+  // velocity (the implicit part as the fluid assembled it; a fixed body has no backward-Euler gap, its
+  // velocity does not change), the pressure force -V grad p^{n+1} (whose reaction the fluid takes
+  // through the porosity), the resolved penalisation's reaction; the predictor-corrector's is that of
+  // its corrector's fluid step (at x*, towards the mid-step velocity), not the grains' trapezoidal mean.
+  // Constant over the step, so it is its mean over the step. Empty when no body is fixed.
+  const std::vector<Point>& fixed_fluid_force() const { return fixed_force_; }
+  const std::vector<Spin>& fixed_fluid_torque() const { return fixed_torque_; }
   // Weight of the drag law in the exchange (1: unresolved, d <= h; 0: resolved, d >= 3 h).
   const std::vector<double>& law_weight() const { return law_weight_; }
   // shell_sampled_drag only: per grain, the shell law's weight sigma in its drag (1: the shell law
@@ -448,6 +460,11 @@ class CoupledStepper {
   // bodies.force / torque from the per-grain force_ (drag evaluated with v^n) and beta_, with the
   // drag implicit with weight theta (1: backward Euler, 1/2: trapezoidal); lever arms from `centres`.
   void hold_forces(double dt, double theta, const std::vector<Point>& centres, CoupledReport& report);
+  // fixed_force_ and fixed_torque_ per fixed group from force_ and torque_, lever arms from `centres`
+  // (the bodies' centres at the same time).
+  void sum_fixed_sets(const std::vector<Point>& centres);
+  std::vector<Point> fixed_force_;
+  std::vector<Spin> fixed_torque_;
   // The grains' and the fluid's steps, timed (CoupledReport::grain_seconds, coupling_seconds).
   grains::StepReport step_grains(double dt);
   fluid::StepReport step_fluid(double dt);

@@ -364,6 +364,11 @@ void Case::validate() const {
         if (b.name == fixed_set_tag(i))
           fail(*this, k + "tag", "= \"" + fixed_set_tag(i) + "\" is also a boundary's name",
                "give the fixed set a tag of its own (the force report has one set of columns per name)");
+    if (g.fixed && fluid.enabled())  // the fluid's force on it: columns fluid_force_<tag>_*, as a fluid boundary's
+      for (const auto& b : fluid.boundaries)
+        if (b.name == fixed_set_tag(i))
+          fail(*this, k + "tag", "= \"" + fixed_set_tag(i) + "\" is also a fluid boundary's name",
+               "give the fixed set a tag of its own (monitors.csv has fluid_force_<name>_* columns for both)");
     if (g.generator == "lattice" || g.generator == "random") {
       check_length(*this, k + "min", g.min, d, false);
       check_length(*this, k + "max", g.max, d, false);

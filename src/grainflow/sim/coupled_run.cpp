@@ -119,6 +119,12 @@ class CoupledRun final : public RunModel {
       c.push_back("flux_" + b.name);
       for (int a = 0; a < dim; ++a) c.push_back("fluid_force_" + b.name + "_" + axes[a]);
     }
+    // The fluid's force and torque on each fixed set (CoupledStepper::fixed_fluid_force), named as
+    // the contacts' force_<tag>_* columns (a tag may not be a fluid boundary's name: Case::validate).
+    for (const auto& tag : fixed_tags_) {
+      for (int a = 0; a < dim; ++a) c.push_back("fluid_force_" + tag + "_" + axes[a]);
+      for (int a = dim == 2 ? 2 : 0; a < 3; ++a) c.push_back("fluid_torque_" + tag + "_" + axes[a]);
+    }
     for (const char* name :
          {"porosity_clamps", "max_solid_fraction", "grains_outside_mesh", "outside_drag_validity",
           "max_implicit_factor", "explicit_unstable", "max_divergence", "fluid_volume", "grain_volume", "volume_error",
@@ -142,6 +148,15 @@ class CoupledRun final : public RunModel {
       row.push_back(s.flux(b.name));
       const Point f = s.force(b.name);
       for (int a = 0; a < dim; ++a) row.push_back(f[a]);
+    }
+    for (std::size_t k = 0; k < fixed_tags_.size(); ++k) {  // before the first step: none yet
+      const bool has = stepper_ && k < stepper_->fixed_fluid_force().size();
+      const Point no_force = Point::Zero();
+      const typename Dim<dim>::Spin no_torque = Dim<dim>::Spin::Zero();
+      const Point& force = has ? stepper_->fixed_fluid_force()[k] : no_force;
+      const auto& torque = has ? stepper_->fixed_fluid_torque()[k] : no_torque;
+      for (int a = 0; a < dim; ++a) row.push_back(force[a]);
+      for (int a = 0; a < Dim<dim>::n_spin; ++a) row.push_back(torque[a]);
     }
     // Volume balance of the porosity the fluid holds (that of the last step, or of update_porosity at
     // t = 0) against the grain volume the step put into it (the penalised part of a resolved grain and
