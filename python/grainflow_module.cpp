@@ -442,6 +442,16 @@ sim::RunSettings session_settings(const std::string& output_dir, bool quiet) {
   return s;
 }
 
+// Rows of `columns` values from a flat row-major copy (ModelState's per-fixed-set fields).
+py::array_t<double> fixed_set_rows(const std::vector<double>& flat, int columns) {
+  const auto n = static_cast<py::ssize_t>(flat.size() / static_cast<std::size_t>(columns));
+  py::array_t<double> a({n, static_cast<py::ssize_t>(columns)});
+  auto r = a.mutable_unchecked<2>();
+  for (py::ssize_t i = 0; i < n; ++i)
+    for (py::ssize_t k = 0; k < columns; ++k) r(i, k) = flat[static_cast<std::size_t>(i * columns + k)];
+  return a;
+}
+
 void bind_simulation(py::module_& m) {
   using sim::Session;
   py::class_<Session>(m, "Simulation",
@@ -481,6 +491,17 @@ void bind_simulation(py::module_& m) {
       .def_property_readonly(
           "fixed_tags", [](const Session& s) { return s.case_file().fixed_tags(); },
           "The fixed grain sets' tags, in the order of GrainSystem.fixed_force's rows (an untagged set: grains<i>).")
+      .def_property_readonly(
+          "fixed_fluid_force",
+          [](Session& s) { return fixed_set_rows(s.state().fixed_fluid_force, s.case_file().dim); },
+          "Per fixed set (rows as fixed_tags) of a coupled run: the fluid's force on it in the last step (drag and "
+          "pressure-gradient force, the reaction of what the fluid received; docs/coupling.md), (n_sets, dim) "
+          "copy [N; N/m in 2D], (0, dim) before the first step; the monitors' fluid_force_<tag>_*.")
+      .def_property_readonly(
+          "fixed_fluid_torque",
+          [](Session& s) { return fixed_set_rows(s.state().fixed_fluid_torque, s.case_file().dim == 2 ? 1 : 3); },
+          "Per fixed set of a coupled run: the fluid's torque on it, summed about each body's own centre, "
+          "(n_sets, 1) in 2D, (n_sets, 3) in 3D, copy [N m; N m/m in 2D]; the monitors' fluid_torque_<tag>_*.")
       .def_property_readonly("step_index", &Session::step_index, "Steps done since the start of the run.")
       .def_property_readonly("n_steps", &Session::n_steps, "The step count of time.end (1 for a steady case).")
       .def_property_readonly("finished", &Session::finished)

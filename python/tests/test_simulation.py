@@ -146,3 +146,68 @@ def test_errors_have_the_cli_messages(tmp_path, case_file, cli):
         grainflow.Simulation.restart(str(tmp_path / "nothing"))
     with pytest.raises(grainflow.Error, match="overrides apply to a case file's path"):
         grainflow.Simulation(grainflow.load_case(str(case_file)), str(tmp_path / "x"), ["time.end=1"])
+
+
+BED_GEO = """h = 0.004;
+Point(1) = {0, 0, 0, h}; Point(2) = {0.02, 0, 0, h}; Point(3) = {0.02, 0.04, 0, h}; Point(4) = {0, 0.04, 0, h};
+Line(1) = {1, 2}; Line(2) = {2, 3}; Line(3) = {3, 4}; Line(4) = {4, 1};
+Curve Loop(1) = {1, 2, 3, 4};
+Plane Surface(1) = {1};
+Physical Curve("walls") = {1, 2, 3, 4};
+Physical Surface("fluid") = {1};
+"""
+
+BED = """
+dim = 2
+title = "fixed bed in water"
+[time]
+dt = 2e-3
+end = 0.004
+[output]
+interval = 0.004
+progress = false
+[[grains]]
+generator = "lattice"
+min = [0.0005, 0.0001]
+max = [0.0195, 0.0012]
+radius = 5e-4
+fixed = true
+tag = "bed"
+[[boundaries]]
+name = "box"
+shape = "box"
+min = [0.0, 0.0]
+max = [0.02, 0.04]
+[fluid]
+mesh = "bed.geo"
+density = 1000.0
+viscosity = 1e-3
+[[fluid.boundaries]]
+name = "walls"
+type = "wall"
+"""
+
+
+def test_fixed_fluid_force_of_a_bed_in_water_at_rest_is_archimedes(tmp_path):
+    # Simulation.fixed_fluid_force (docs/coupling.md, "The fluid's force on fixed sets"): a fixed bed of 18
+    # beads in water at rest (no free grain: nothing moves) carries the fluid's hydrostatic pressure force,
+    # Archimedes' 18 pi r^2 rho g upward (the P1 pressure holds the hydrostatic field exactly: 1e-9
+    # relative), the monitors' fluid_force_bed_* in the same step; no torque (central forces).
+    (tmp_path / "bed.geo").write_text(BED_GEO)
+    (tmp_path / "bed.toml").write_text(BED)
+    sim = grainflow.Simulation(str(tmp_path / "bed.toml"), str(tmp_path / "out"), quiet=True)
+    assert sim.fixed_tags == ["bed"]
+    assert sim.fixed_fluid_force.shape == (0, 2)  # before the first step
+    sim.step()
+    archimedes = 18 * np.pi * 5e-4**2 * 1000.0 * 9.81
+    assert sim.fixed_fluid_force.shape == (1, 2)
+    assert sim.fixed_fluid_force[0, 0] == pytest.approx(0.0, abs=1e-9 * archimedes)
+    assert sim.fixed_fluid_force[0, 1] == pytest.approx(archimedes, rel=1e-9)
+    assert sim.fixed_fluid_torque.shape == (1, 1)
+    assert sim.fixed_fluid_torque[0, 0] == pytest.approx(0.0, abs=1e-9 * archimedes * 5e-4)
+    force = sim.fixed_fluid_force.copy()
+    sim.close()
+    lines = (tmp_path / "out" / "monitors.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    row = [float(x) for x in lines[2].split(",")]
+    assert row[header.index("fluid_force_bed_y")] == force[0, 1]

@@ -36,6 +36,10 @@ struct ModelState {
   grains::GrainSystem<3>* grains_3d = nullptr;
   fluid::Solver<2>* fluid_2d = nullptr;
   fluid::Solver<3>* fluid_3d = nullptr;
+  // A coupled model's fluid force [N] and torque [N m] on each fixed set (coupling::CoupledStepper::
+  // fixed_fluid_force, fixed_fluid_torque; rows in the order of Case::fixed_tags), copies flattened row
+  // by row (dim and 1 (2D) or 3 values per set); empty before the first step and for other models.
+  std::vector<double> fixed_fluid_force, fixed_fluid_torque;
 };
 
 // What differs between runs. The loop owns step and output counters, files and cadences; the model
