@@ -8,10 +8,9 @@
 #include <cstdio>
 #include <numbers>
 
+#include "geo_text.hpp"
 #include "grainflow/coupling/coupled_stepper.hpp"
 #include "grainflow/mesh/mesh.hpp"
-
-#include "geo_text.hpp"
 
 using namespace grainflow;
 using namespace grainflow::coupling;
@@ -26,8 +25,8 @@ namespace {
 // porosity), 1 the rest of the bed.
 struct BedForces {
   double d = 0, eps = 0;
-  Vec<2> core = Vec<2>::Zero(), rest = Vec<2>::Zero();  // fixed_fluid_force of the two groups [N/m]
-  Vec<2> particle_sum = Vec<2>::Zero();                 // sum of fluid_force over all the bed's grains
+  Vec<2> core = Vec<2>::Zero(), rest = Vec<2>::Zero();      // fixed_fluid_force of the two groups [N/m]
+  Vec<2> particle_sum = Vec<2>::Zero();                     // sum of fluid_force over all the bed's grains
   double p_inlet = 0, p_outlet = 0, p_low = 0, p_high = 0;  // row means at z = 0, 5, 2, 3
   double change = 0;
 };
@@ -131,8 +130,8 @@ TEST(FixedSetFluidForce, PackedBedForceIsThePressureDropTimesTheSectionAndFollow
             "[fixed set force, bed] %s eps %.3f Re_s %4.1f: F_bed / (dp W) = %.5f, F_core / (dp_core W) = %.5f, "
             "F_core / (law W L) = %.5f (dp_core / law %.5f), F_x / F_y %.1e, change %.1e\n",
             std::string(drag_law_name(law)).c_str(), r.eps, re, total / drop, r.core.y() / core_drop,
-            r.core.y() / (expected * width), core_drop / (expected * width),
-            std::abs(r.core.x() + r.rest.x()) / total, r.change);
+            r.core.y() / (expected * width), core_drop / (expected * width), std::abs(r.core.x() + r.rest.x()) / total,
+            r.change);
         EXPECT_NEAR(total / drop, 1.0, 0.02) << drag_law_name(law) << " eps " << eps << " Re_s " << re;
         EXPECT_NEAR(r.core.y() / core_drop, 1.0, 0.02) << drag_law_name(law) << " eps " << eps << " Re_s " << re;
         EXPECT_NEAR(r.core.y() / (expected * width), 1.0, 0.02)
@@ -173,22 +172,22 @@ Vec<dim> fluid_momentum_change(const mesh::Mesh<dim>& m, double rho, const std::
 }
 
 struct Towed {
-  double d = 0.1;              // grain diameter [m]; h = 0.4
+  double d = 0.1;               // grain diameter [m]; h = 0.4
   bool exact_momentum = false;  // CoupledParameters::exact_momentum
   CouplingScheme scheme = CouplingScheme::staggered;
   int steps = 12;
 };
 
 struct TowedResult {
-  std::vector<double> ratio;       // |F| / F_law(|V - U_mean|) per step
-  std::vector<double> dragged;     // delta = (u_g - U_mean) . e / |V - U_mean| per step (the fluid dragged along)
-  std::vector<double> factor;      // the law's (1 + 0.15 Re^0.687) at the seen slip |V - u_g| per step
-  double worst_identity = 0.0;     // |F - F_p - beta (u_g - V)| / |F|, beta the coupling's (exchange_coefficients)
-  double worst_law = 0.0;          // |F - F_p - F_law(u_g - V)| / |F| (the law at the relative velocity it sees)
-  double worst_momentum = 0.0;     // |dP_fluid + dt F| / (dt |F|) per step
-  double largest_pressure = 0.0;   // |F_p| / |F|
-  double largest_sideways = 0.0;   // |F x e| / |F|
-  double worst_flux = 0.0;         // |sum_i V_i (phi v)_i - V_g V| / (V_g |V|): the solid flux carries the set's velocity
+  std::vector<double> ratio;      // |F| / F_law(|V - U_mean|) per step
+  std::vector<double> dragged;    // delta = (u_g - U_mean) . e / |V - U_mean| per step (the fluid dragged along)
+  std::vector<double> factor;     // the law's (1 + 0.15 Re^0.687) at the seen slip |V - u_g| per step
+  double worst_identity = 0.0;    // |F - F_p - beta (u_g - V)| / |F|, beta the coupling's (exchange_coefficients)
+  double worst_law = 0.0;         // |F - F_p - F_law(u_g - V)| / |F| (the law at the relative velocity it sees)
+  double worst_momentum = 0.0;    // |dP_fluid + dt F| / (dt |F|) per step
+  double largest_pressure = 0.0;  // |F_p| / |F|
+  double largest_sideways = 0.0;  // |F x e| / |F|
+  double worst_flux = 0.0;  // |sum_i V_i (phi v)_i - V_g V| / (V_g |V|): the solid flux carries the set's velocity
   double reynolds = 0.0;
 };
 
@@ -249,7 +248,8 @@ TowedResult towed_grain(const Towed& c) {
     out.largest_sideways = std::max(out.largest_sideways, (F - F.dot(V) / V.squaredNorm() * V).norm() / F.norm());
     Vec<dim> flux = Vec<dim>::Zero();
     for (std::size_t i = 0; i < stepper.lumped_nodal_volume().size(); ++i)
-      for (int k = 0; k < dim; ++k) flux[k] += stepper.lumped_nodal_volume()[i] * stepper.solid_flux()[dim * i + std::size_t(k)];
+      for (int k = 0; k < dim; ++k)
+        flux[k] += stepper.lumped_nodal_volume()[i] * stepper.solid_flux()[dim * i + std::size_t(k)];
     const double volume = std::numbers::pi * c.d * c.d * c.d / 6.0;
     out.worst_flux = std::max(out.worst_flux, (flux - volume * V).norm() / (volume * V.norm()));
     const Vec<dim> change = fluid_momentum_change<dim>(m, rho, fluid.porosity(), fluid.velocity(), u_old);
@@ -317,9 +317,10 @@ TEST(FixedSetFluidForce, TowedGrainDragsTheFluidWithTheLawsForceAtItsRelativeVel
     for (double x : r->ratio) std::printf(" %.4f", x);
     std::printf("\n  delta = (u_g - U_mean) / (V - U_mean):");
     for (double x : r->dragged) std::printf(" %.4f", x);
-    std::printf("\n  identity %.1e, solid flux %.1e, law at the seen slip %.1e, momentum %.1e, |F_p| / |F| %.1e, "
-                "sideways %.1e\n",
-                r->worst_identity, r->worst_flux, r->worst_law, r->worst_momentum, r->largest_pressure, r->largest_sideways);
+    std::printf(
+        "\n  identity %.1e, solid flux %.1e, law at the seen slip %.1e, momentum %.1e, |F_p| / |F| %.1e, "
+        "sideways %.1e\n",
+        r->worst_identity, r->worst_flux, r->worst_law, r->worst_momentum, r->largest_pressure, r->largest_sideways);
     EXPECT_LT(r->worst_identity, 1e-12);
     EXPECT_LT(r->worst_flux, 1e-12);
     EXPECT_LT(r->worst_law, 5e-3);
@@ -367,15 +368,16 @@ TEST(FixedSetFluidForce, TorqueOfASpunFixedDiskAndCluster) {
     const int m = 5;
     const double r1 = 0.5, r2 = 4.0 * r1, h = r1 / m, mu = 1.0, omega = 1.0;
     char geo[1024];
-    std::snprintf(geo, sizeof geo,
-                  "R = %.17g; h = %.17g;\n"
-                  "Point(1) = {0, 0, 0, h}; Point(2) = {R, 0, 0, h}; Point(3) = {0, R, 0, h}; Point(4) = {-R, 0, 0, h};\n"
-                  "Point(5) = {0, -R, 0, h};\n"
-                  "Circle(1) = {2, 1, 3}; Circle(2) = {3, 1, 4}; Circle(3) = {4, 1, 5}; Circle(4) = {5, 1, 2};\n"
-                  "Curve Loop(1) = {1, 2, 3, 4}; Plane Surface(1) = {1};\n"
-                  "Physical Curve(\"outer\") = {1, 2, 3, 4}; Physical Surface(\"fluid\") = {1};\n"
-                  "Mesh.MeshSizeFromPoints = 1; Mesh.MeshSizeExtendFromBoundary = 1;\n",
-                  r2, h);
+    std::snprintf(
+        geo, sizeof geo,
+        "R = %.17g; h = %.17g;\n"
+        "Point(1) = {0, 0, 0, h}; Point(2) = {R, 0, 0, h}; Point(3) = {0, R, 0, h}; Point(4) = {-R, 0, 0, h};\n"
+        "Point(5) = {0, -R, 0, h};\n"
+        "Circle(1) = {2, 1, 3}; Circle(2) = {3, 1, 4}; Circle(3) = {4, 1, 5}; Circle(4) = {5, 1, 2};\n"
+        "Curve Loop(1) = {1, 2, 3, 4}; Plane Surface(1) = {1};\n"
+        "Physical Curve(\"outer\") = {1, 2, 3, 4}; Physical Surface(\"fluid\") = {1};\n"
+        "Mesh.MeshSizeFromPoints = 1; Mesh.MeshSizeExtendFromBoundary = 1;\n",
+        r2, h);
     const auto mesh = test::mesh_from_geo_text<2>("fixed_set_spin", geo);
     fluid::Parameters<2> fp;
     fp.density = 1.0;
@@ -413,14 +415,16 @@ TEST(FixedSetFluidForce, TorqueOfASpunFixedDiskAndCluster) {
     fluid.set_periodic("bottom", "top", Vec<dim>(0.0, box));
     grains::GrainSystem<dim> grains;
     const Vec<dim> centre(1.93, 2.11);
-    const int b = grains.add_cluster({centre - Vec<dim>(l, 0.0), centre + Vec<dim>(l, 0.0)}, {0.5 * d, 0.5 * d}, 2.0, 0);
+    const int b =
+        grains.add_cluster({centre - Vec<dim>(l, 0.0), centre + Vec<dim>(l, 0.0)}, {0.5 * d, 0.5 * d}, 2.0, 0);
     grains.set_fixed(b, true);
     grains.bodies.omega[0][0] = omega;
     CoupledParameters cp;
     cp.drag = DragLaw::schiller_naumann;
     CoupledStepper<dim> stepper(grains, fluid, m, cp);
     const double speed = omega * l, re = rho * speed * d / mu;
-    const double law = -2.0 * 1.5 / d * 3.0 * std::numbers::pi * mu * d * (1.0 + 0.15 * std::pow(re, 0.687)) * speed * l;
+    const double law =
+        -2.0 * 1.5 / d * 3.0 * std::numbers::pi * mu * d * (1.0 + 0.15 * std::pow(re, 0.687)) * speed * l;
     std::printf("[fixed set torque, spun cluster] torque / law per step:");
     for (int s = 0; s < 4; ++s) {
       std::array<Vec<dim>, 2> arm;

@@ -569,18 +569,22 @@ tag = "probe"
     EXPECT_EQ(ma.column(c).front(), 0.0) << c << " at t = 0";
   }
   // after the fluid boundaries' columns, in the order of the sets
-  const auto at = [&](const std::string& c) { return std::find(ma.columns.begin(), ma.columns.end(), c) - ma.columns.begin(); };
+  const auto at = [&](const std::string& c) {
+    return std::find(ma.columns.begin(), ma.columns.end(), c) - ma.columns.begin();
+  };
   EXPECT_LT(at("fluid_force_walls_y"), at("fluid_force_bed_x"));
   EXPECT_EQ(at("fluid_force_bed_x") + 3, at("fluid_force_probe_x"));
   const double r = 5e-4, rho = 1000.0, mu = 1e-3, g = 9.81, V = 0.1;
   const double archimedes = 18 * std::numbers::pi * r * r * rho * g;
   const double bed_first = ma.column("fluid_force_bed_y")[1];
-  std::printf("[coupled fixed sets] bed's fluid force in step 1 / Archimedes = %.8f; probe's drag / law at V:", bed_first / archimedes);
+  std::printf("[coupled fixed sets] bed's fluid force in step 1 / Archimedes = %.8f; probe's drag / law at V:",
+              bed_first / archimedes);
   EXPECT_NEAR(bed_first / archimedes, 1.0, 1e-3);
   // Di Felice's drag (the case's coupling.drag) at the tow speed in clear water, per unit depth in 2D
   // (beta_p times 1.5 / d, coupled_stepper.hpp), printed for scale: the probe's own volume in the porosity
   // (eps^(1 - chi) at its nodes) and its pressure-gradient force move it from there.
-  const double law = coupling::exchange_coefficient(coupling::DragLaw::di_felice, 2 * r, 1.0, V, rho, mu) * 1.5 / (2 * r) * V;
+  const double law =
+      coupling::exchange_coefficient(coupling::DragLaw::di_felice, 2 * r, 1.0, V, rho, mu) * 1.5 / (2 * r) * V;
   const auto probe = ma.column("fluid_force_probe_x");
   for (std::size_t k = 1; k < probe.size(); ++k) {
     if (k % 10 == 0) std::printf(" %.3f", -probe[k] / law);

@@ -364,7 +364,7 @@ void Case::validate() const {
         if (b.name == fixed_set_tag(i))
           fail(*this, k + "tag", "= \"" + fixed_set_tag(i) + "\" is also a boundary's name",
                "give the fixed set a tag of its own (the force report has one set of columns per name)");
-    if (g.fixed && fluid.enabled())  // the fluid's force on it: columns fluid_force_<tag>_*, as a fluid boundary's
+    if (g.fixed && fluid.enabled())  // its fluid force has columns fluid_force_<tag>_*, as a fluid boundary's
       for (const auto& b : fluid.boundaries)
         if (b.name == fixed_set_tag(i))
           fail(*this, k + "tag", "= \"" + fixed_set_tag(i) + "\" is also a fluid boundary's name",

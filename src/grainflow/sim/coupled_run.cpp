@@ -255,7 +255,8 @@ class CoupledRun final : public RunModel {
       if (fluid_) m.fluid_3d = &fluid_->solver();
     }
     if (stepper_) {
-      for (const Point& f : stepper_->fixed_fluid_force()) m.fixed_fluid_force.insert(m.fixed_fluid_force.end(), f.data(), f.data() + dim);
+      for (const Point& f : stepper_->fixed_fluid_force())
+        m.fixed_fluid_force.insert(m.fixed_fluid_force.end(), f.data(), f.data() + dim);
       for (const auto& t : stepper_->fixed_fluid_torque())
         m.fixed_fluid_torque.insert(m.fixed_fluid_torque.end(), t.data(), t.data() + Dim<dim>::n_spin);
     }
