@@ -300,7 +300,8 @@ TowedResult towed_grain(const Towed& c) {
 // int p grad eps carry only approximately (test_momentum.cpp measured that term at up to 4e-3 of a lone
 // grain's drag; here 6.7e-4 at h = 4 d). The same bound with the predictor-corrector scheme, whose report
 // is the reaction of its corrector's fluid step (at x*, towards the mid-step velocity), not the grains'
-// trapezoidal mean of the start's and the end's forces (which misses the force's change over a step).
+// trapezoidal mean of the start's and the end's forces (which misses the force's change over a step:
+// measured 6.8e-2 with it, 0.13 with the predictor's start-of-step force).
 TEST(FixedSetFluidForce, TowedGrainDragsTheFluidWithTheLawsForceAtItsRelativeVelocity) {
   const TowedResult coarse = towed_grain(Towed{});
   Towed fine_setup;
