@@ -443,3 +443,50 @@ TEST(FixedSetFluidForce, TorqueOfASpunFixedDiskAndCluster) {
     std::printf("\n");
   }
 }
+
+// (iv) A resolved fixed disk (R = 4 h, OCM, w = 0) started impulsively: towed at V from the first step
+// through a 2D periodic liquid at rest (backward Euler, dt = 0.01, rho = 1, mu = 0.1, no gravity). The
+// penalisation accelerates the fluid inside the disk from 0 to V in that step, which the force gets back
+// as the inner fluid's momentum change (force_step, Kempe & Froehlich 2012): the reported force is the
+// penalisation's reaction, -dP_fluid / dt (the fluid's discrete momentum change, nothing else acting in the
+// periodic box), plus rho V_g V / dt times the part of the disk whose nodes lie deeper than twice the
+// step's travel (force_step: 0.97 here). Bound 0.1 of rho V_g V / dt: a free body's (1 + c_a) times the
+// inner change (the added mass it takes implicitly in hold_forces, which a fixed body does not) gives
+// 1.94 and fails. Two steps later the inner fluid is steady (the change below 1e-2 of it).
+TEST(FixedSetFluidForce, ImpulsivelyStartedResolvedDiskGetsItsInnerMomentumChangeOnce) {
+  constexpr int dim = 2;
+  const double box = 4.0, rho = 1.0, mu = 0.1, dt = 0.01, radius = 0.5;
+  const Vec<dim> V(1.0, 0.0);
+  const auto m = mesh::structured_box<dim>(Vec<dim>::Zero(), Vec<dim>::Constant(box), {32, 32});
+  fluid::Parameters<dim> fp;
+  fp.density = rho;
+  fp.viscosity = mu;
+  fp.stokes = true;
+  fp.gravity = Vec<dim>::Zero();
+  fluid::Solver<dim> fluid(m, fp);
+  fluid.set_periodic("left", "right", Vec<dim>(box, 0.0));
+  fluid.set_periodic("bottom", "top", Vec<dim>(0.0, box));
+  grains::GrainSystem<dim> grains;
+  grains.gravity = Vec<dim>::Zero();
+  grains.set_fixed(grains.add_grain(Vec<dim>(1.93, 2.07), radius, 1.0, 0, V), true);
+  CoupledParameters cp;
+  cp.porosity = PorosityMethod::overlap;
+  CoupledStepper<dim> stepper(grains, fluid, m, cp);
+  const double inner = rho * std::numbers::pi * radius * radius * V.x() / dt;
+  std::printf("[fixed set force, impulsive start] (F + dP/dt) / (rho V_g V / dt) per step:");
+  for (int s = 0; s < 3; ++s) {
+    const std::vector<double> u_old = fluid.velocity();
+    stepper.step(dt);
+    ASSERT_EQ(stepper.law_weight()[0], 0.0);
+    const Vec<dim> dP = fluid_momentum_change<dim>(m, rho, fluid.porosity(), fluid.velocity(), u_old);
+    const double given = (stepper.fixed_fluid_force()[0].x() + dP.x() / dt) / inner;
+    std::printf(" %.4f", given);
+    if (s == 0) {
+      EXPECT_NEAR(given, 1.0, 0.1);
+    }
+    if (s == 2) {
+      EXPECT_LT(std::abs(given), 1e-2);
+    }
+  }
+  std::printf("\n");
+}

@@ -1078,7 +1078,10 @@ void CoupledStepper<dim>::force_step(double dt, CoupledReport& report) {
       }
       if (deep == 0.0) continue;
       const double c = (1.0 - law_weight_[q]) * rho * volume_[q] / (deep * dt);
-      inner_given_[q] = parameters_.implicit_grain_drag ? 1 : 0;
+      // A fixed body takes no added mass in hold_forces (its velocity is prescribed): its inner momentum
+      // change once, so that its fluid force (fixed_fluid_force) is the penalisation's reaction plus it.
+      const bool fixed = grains_->bodies.fixed[static_cast<std::size_t>(grains_->particles.body[q])] != 0;
+      inner_given_[q] = parameters_.implicit_grain_drag && !fixed ? 1 : 0;
       pressure_force_[q] += (1.0 + (inner_given_[q] ? added_mass_coefficient_v<dim> : 0.0)) * c * momentum;
       inner_torque_[q] += c * moment;
     }

@@ -395,7 +395,8 @@ class CoupledStepper {
   // fluid step received: the drag at the fluid's end-of-step velocity u^{n+1} and the body's prescribed
   // velocity (the implicit part as the fluid assembled it; a fixed body has no backward-Euler gap, its
   // velocity does not change), the pressure force -V grad p^{n+1} (whose reaction the fluid takes
-  // through the porosity), the resolved penalisation's reaction; the predictor-corrector's is that of
+  // through the porosity), the resolved penalisation's reaction plus the inner fluid's momentum change
+  // (once: no added mass, force_step); the predictor-corrector's is that of
   // its corrector's fluid step (at x*, towards the mid-step velocity), not the grains' trapezoidal mean.
   // Constant over the step, so it is its mean over the step. Empty when no body is fixed.
   const std::vector<Point>& fixed_fluid_force() const { return fixed_force_; }
