@@ -7,6 +7,7 @@ add_library(grainflow_grains
   contact_setup.cpp
   neighbours.cpp
   network_solver.cpp
-  generation.cpp)
+  generation.cpp
+  fixed_sets.cpp)
 add_library(grainflow::grains ALIAS grainflow_grains)
 target_link_libraries(grainflow_grains PUBLIC grainflow::core PRIVATE grainflow_warnings)

@@ -542,6 +542,7 @@ void GrainSystem<dim>::set_periodic(const PeriodicBox<dim>& box) {
       throw Error(std::string("the periodic span along ") + axis_name[k] + " is empty or reversed (" +
                       std::to_string(box.lo[k]) + " to " + std::to_string(box.hi[k]) + ")",
                   where, "give the span as [min, max] with max > min");
+  check_fixed_motions(box);  // no free axis of a fixed set along a periodic one (fixed_sets.cpp)
   if (!box.any()) {
     periodic_ = PeriodicBox<dim>{};
     return;

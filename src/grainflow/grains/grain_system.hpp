@@ -18,6 +18,7 @@
 #include <array>
 #include <cstdint>
 #include <iosfwd>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -297,6 +298,41 @@ class GrainSystem {
   void set_fixed_group(int body, int group);
   int n_fixed_groups() const;  // 1 + the largest group of a fixed body; 0 when none is fixed
 
+  // The motion of a fixed group (docs/grains.md, "Fixed sets: motion times, free directions"), set
+  // with set_fixed_motion after its bodies are in the group; without one a fixed body keeps the v and
+  // omega it has (as before). Not state: set from the case (a checkpoint holds the bodies' velocities
+  // and positions, the set's free velocity among them; load() keeps the motions set).
+  //  - velocity, angular_velocity: imposed on every body of the group (about its own centre), from
+  //    motion_start to motion_end, at rest outside (exact within the sub-steps that hold them: a
+  //    sub-step moves with the velocity times the part of it inside the window);
+  //  - free: the axes along which the velocity is not imposed. Then the group moves as ONE rigid body
+  //    of mass `mass` (0: the sum of its bodies' masses) along them, under gravity (m g), the constant
+  //    external force `load` [N; 2D: N/m] and its contacts, solved implicitly in the contact solve
+  //    (its bodies share the free velocity; no rotation: angular_velocity must be 0), its imposed
+  //    components as above. Solve options that work on the whole network (Anderson mixing, the
+  //    network solver and correction) and rolling resistance at its contacts are refused (step).
+  struct FixedMotion {
+    Vec velocity = Vec::Zero();
+    Spin angular_velocity = Spin::Zero();
+    double start = -std::numeric_limits<double>::infinity();  // [s]
+    double end = std::numeric_limits<double>::infinity();     // [s]
+    std::array<bool, dim> free{};
+    Vec load = Vec::Zero();  // [N] (2D: N/m)
+    double mass = 0.0;       // [kg] (2D: kg/m); 0: the sum of the bodies' masses
+    bool any_free() const { return std::find(free.begin(), free.end(), true) != free.end(); }
+  };
+  // Throws grainflow::Error for a group with no body, a mass < 0, a free group with an angular
+  // velocity, or a free axis that is periodic (set_periodic, either order).
+  void set_fixed_motion(int group, const FixedMotion& motion);
+  const FixedMotion* fixed_motion(int group) const {
+    return group >= 0 && std::size_t(group) < fixed_motion_.size() && fixed_motion_set_[std::size_t(group)]
+               ? &fixed_motion_[std::size_t(group)]
+               : nullptr;
+  }
+  // A free group's mean centre of its bodies [m] and its (shared) velocity [m/s].
+  Vec fixed_set_position(int group) const;
+  Vec fixed_set_velocity(int group) const;
+
   std::size_t n_bodies() const { return bodies.size(); }
   std::size_t n_particles() const { return particles.size(); }
 
@@ -408,6 +444,30 @@ class GrainSystem {
   void accumulate_fixed_impulses();
   std::vector<Vec> fixed_impulse_;
   std::vector<Spin> fixed_angular_impulse_;
+  // Fixed motions (set_fixed_motion; fixed_sets.cpp): per group, and for the free ("driven") groups
+  // their bodies (the first is the one the sweeps move: the other bodies' contacts are its own in the
+  // sweep records), and per body the mask of the axes the sweeps may change (ones but for a driven
+  // group's first body; empty when no group is driven).
+  std::vector<FixedMotion> fixed_motion_;
+  std::vector<unsigned char> fixed_motion_set_;
+  struct DrivenSet {
+    int group;
+    std::vector<int> members;
+    double inverse_mass;
+    Vec free_mask;
+  };
+  std::vector<DrivenSet> driven_sets_;
+  std::vector<int> driven_of_body_;  // index in driven_sets_, -1
+  std::vector<Vec> driven_mask_;
+  void update_driven_sets();            // driven_sets_ from fixed_motion_ and bodies.fixed
+  void check_fixed_motions(const PeriodicBox<dim>& box) const;
+  // Stages of a sub-step (substep): the imposed velocities and the driven sets' free velocity
+  // v* = v + h (g + F/M) along their free axes; after setup_contacts, the driven sets' contacts in
+  // the sweep records (their body, Delassus blocks with the set's inverse mass along its free axes,
+  // the warm start on it); after the solve, the set's velocity to all its bodies.
+  void begin_fixed_motions(double h);
+  void setup_driven_contacts();
+  void finish_driven_sets();
 
   void save_state(SavedState& s) const;
   void restore_state(const SavedState& s);

@@ -186,6 +186,13 @@ StepReport GrainSystem<dim>::step(double dt) {
                 "grains solver parameters (contact.worklist)",
                 "0 turns the worklist sweeps off (every sweep full); 0.25-0.5 is where they pay");
   if (periodic_.any()) check_wall_motions(periodic_);  // a motion set after the box (grain_system.cpp)
+  if (!fixed_motion_.empty() && driven_of_body_.size() != bodies.size()) update_driven_sets();
+  if (!driven_sets_.empty() && (parameters.anderson_depth > 0 || parameters.network_solver ||
+                                parameters.network_correction || any_rolling_friction()))
+    throw Error("a fixed set with free axes is solved by the NLGS sweeps only, without rolling resistance",
+                "grains solver parameters (fixed set " + std::to_string(driven_sets_[0].group) + ")",
+                "use contact.solver = \"gauss-seidel\" without Anderson mixing and no rolling friction, or impose "
+                "the set's velocity on every axis");
   StepReport report;
   const int nt = boundaries.n_tags();
   boundary_impulse_.assign(nt, Vec::Zero());
@@ -283,6 +290,7 @@ bool GrainSystem<dim>::substep(double h, StepReport& report, double& residual) {
   const double rest_threshold = parameters.rest_speed * tol / nominal_h_;
   const double grain_speed = max_grain_speed(true);  // fixed bodies count as walls do, below
   compute_free_velocity(h);
+  begin_fixed_motions(h);  // fixed sets' motions and free velocities (fixed_sets.cpp)
   detect_contacts(alert_distance());
   at_rest_ = grain_speed < rest_threshold;
   if (at_rest_) {
@@ -299,7 +307,9 @@ bool GrainSystem<dim>::substep(double h, StepReport& report, double& residual) {
     if (at_rest_) at_rest_ = fixed_contact_speed() < rest_threshold;
   }
   setup_contacts(h, tol);
+  setup_driven_contacts();  // fixed sets with free axes (fixed_sets.cpp)
   const int it = solve_contacts(h, tol, report, residual);
+  finish_driven_sets();
   return it <= parameters.max_iterations;
 }
 
@@ -637,7 +647,11 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
   constexpr double many_updates = 3.0;  // per contact
   const bool order_from_first =
       last_solve_sweeps_ >= long_solve && last_solve_updates_ >= many_updates * last_solve_contacts_;
-  const bool may_order = dim == 3 && skip_open && paired_updates && GRAINFLOW_PAIRED_UPDATES;
+  // Fixed sets with free axes (fixed_sets.cpp): the set's body moves along its free axes only (its
+  // velocity change masked), and its contacts are updated one at a time
+  const bool masked = !driven_sets_.empty();
+  const Vec* const free_axes = driven_mask_.data();
+  const bool may_order = dim == 3 && skip_open && paired_updates && GRAINFLOW_PAIRED_UPDATES && !masked;
   bool ordered = false;
   int* order = nullptr;
   auto build_order = [&] {
@@ -785,13 +799,15 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
     const Vec dpw = product(fr, dp);
     if (skipping) {
       const double wake = stays_open ? drift_bound() + 0.5 * predicted_gap * inv_h : always;
-      const Vec dva = im[a] * dpw;
+      Vec dva = im[a] * dpw;
+      if (masked) dva = dva.cwiseProduct(free_axes[a]);
       const Spin dwa = inertia_product(a, D::cross_to_spin(ra, dpw));
       v[a] += dva;
       omega[a] += dwa;
       drift[a] += l1(dva) + l1(dwa) * lever[a];
       if (b >= 0) {
-        const Vec dvb = im[b] * dpw;
+        Vec dvb = im[b] * dpw;
+        if (masked) dvb = dvb.cwiseProduct(free_axes[b]);
         const Spin dwb = inertia_product(b, D::cross_to_spin(k.rb, dpw));
         v[b] -= dvb;
         omega[b] -= dwb;
@@ -814,10 +830,15 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
       if (rc) apply_couple();
       return;
     }
-    v[a] += im[a] * dpw;
+    if (masked) {
+      v[a] += Vec(im[a] * dpw).cwiseProduct(free_axes[a]);
+      if (b >= 0) v[b] -= Vec(im[b] * dpw).cwiseProduct(free_axes[b]);
+    } else {
+      v[a] += im[a] * dpw;
+      if (b >= 0) v[b] -= im[b] * dpw;
+    }
     omega[a] += inertia_product(a, D::cross_to_spin(ra, dpw));
     if (b >= 0) {
-      v[b] -= im[b] * dpw;
       omega[b] -= inertia_product(b, D::cross_to_spin(k.rb, dpw));
     }
     if (rc) apply_couple();

@@ -161,6 +161,19 @@ std::pair<std::size_t, std::string> add_grain_set(const Case& c, std::size_t ind
     const int group = int(std::find(fixed_tags.begin(), fixed_tags.end(), c.fixed_set_tag(index)) - fixed_tags.begin());
     try {
       for (std::size_t b = first_body; b < system.n_bodies(); ++b) system.set_fixed_group(int(b), group);
+      // motion times or free axes: the group's motion (GrainSystem::set_fixed_motion); else the bodies
+      // keep the velocities set above, as before
+      if (g.motion_start != 0 || g.motion_end != 0 || !g.free.empty()) {
+        typename grains::GrainSystem<dim>::FixedMotion m;
+        m.velocity = v;
+        for (std::size_t k = 0; k < g.angular_velocity.size(); ++k) m.angular_velocity[int(k)] = g.angular_velocity[k];
+        if (g.motion_start > 0) m.start = g.motion_start;
+        if (g.motion_end > 0) m.end = g.motion_end;
+        for (const auto& a : g.free) m.free[std::size_t(a[0] - 'x')] = true;
+        if (!g.load.empty()) m.load = to_vec<dim>(g.load);
+        m.mass = g.mass;
+        system.set_fixed_motion(group, m);
+      }
     } catch (const Error& e) {
       throw Error(e.message(), c.source + ": " + key + "tag", e.hint());
     }

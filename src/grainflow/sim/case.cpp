@@ -162,6 +162,36 @@ void GrainSetCase::describe(config::Visitor& v) {
                   "grains0); must differ from the boundaries' names"});
   v.check("tag", tag.empty() || fixed, "= \"" + tag + "\" is given but the set is not fixed (fixed = false)",
           "tags name fixed sets in the force report: set fixed = true, or remove tag");
+  v.value("motion_start", motion_start,
+          {.unit = "s", .doc = "fixed sets: time at which the set's motion (velocity, angular_velocity) starts: at "
+                               "rest before it, moving from it on, within the sub-step that holds it (as the "
+                               "boundaries' key)",
+           .min = 0});
+  v.value("motion_end", motion_end,
+          {.unit = "s", .doc = "fixed sets: time at which the set's motion ends: it moves up to it, within the "
+                               "sub-step that holds it, and rests where it got to from then on; later than "
+                               "motion_start; 0 = never",
+           .min = 0});
+  std::ostringstream times;
+  times << "= " << shortest(motion_end) << " s is not later than motion_start = " << shortest(motion_start) << " s";
+  v.check("motion_end", motion_end == 0 || motion_end > motion_start, times.str(),
+          "give a motion_end after motion_start, or 0 (or no motion_end) for a motion that never ends");
+  v.value("free", free,
+          {.doc = "fixed sets: the axes (\"x\", \"y\", \"z\") along which the set's velocity is not imposed: it "
+                  "moves along them as ONE rigid body of mass `mass`, under gravity, `load` and its contacts, "
+                  "solved with the contacts (implicit), without rotation; along the other axes it moves with "
+                  "velocity (a shear-cell plate at imposed pressure: free = [\"y\"]; a piston); `velocity`'s "
+                  "free components are its initial velocity; monitors.csv reports position_<tag>_<axis> and "
+                  "velocity_<tag>_<axis> (docs/grains.md, \"Fixed sets: motion times, free directions\"); empty = "
+                  "none"});
+  v.value("load", load,
+          {.unit = "N", .doc = "fixed sets with free axes: the constant external force on the whole set (N per "
+                               "metre of depth in 2D), added to its weight; its components along imposed axes "
+                               "do nothing; empty = none"});
+  v.value("mass", mass,
+          {.unit = "kg", .doc = "fixed sets with free axes: the set's mass along its free axes (kg per metre of "
+                                "depth in 2D; also its weight's); 0 = the sum of its grains' masses",
+           .min = 0});
   v.value("radius", radius, {.unit = "m", .doc = "sphere radius (the smallest one when radius_max is set)", .min = 0,
                              .min_exclusive = true});
   v.value("radius_max", radius_max, {.unit = "m", .doc = "largest radius of a polydisperse set; 0 = monodisperse",
@@ -359,6 +389,69 @@ void Case::validate() const {
       fail(*this, k + "material", "= \"" + g.material + "\" is not declared", "add a [[materials]] entry with that name");
     check_length(*this, k + "velocity", g.velocity, d, true);
     check_length(*this, k + "angular_velocity", g.angular_velocity, dim == 2 ? 1 : 3, true);
+    check_length(*this, k + "load", g.load, d, true);
+    if (!g.fixed) {
+      for (const char* key : {"motion_start", "motion_end", "free", "load", "mass"}) {
+        const bool given = std::string(key) == "motion_start" ? g.motion_start != 0
+                           : std::string(key) == "motion_end" ? g.motion_end != 0
+                           : std::string(key) == "free"       ? !g.free.empty()
+                           : std::string(key) == "load"       ? !g.load.empty()
+                                                              : g.mass != 0;
+        if (given)
+          fail(*this, k + key, "is given but the set is not fixed (fixed = false)",
+               "motion times, free axes, load and mass are a fixed set's: set fixed = true, or remove it");
+      }
+    } else {
+      const bool moves = !g.velocity.empty() || !g.angular_velocity.empty();
+      if (!moves && g.free.empty())
+        for (const char* key : {"motion_start", "motion_end"})
+          if ((std::string(key) == "motion_start" ? g.motion_start : g.motion_end) != 0)
+            fail(*this, k + key, "is given but the set has no velocity or angular_velocity",
+                 "give the set a velocity or an angular_velocity, or remove " + std::string(key));
+      static const char* axes[] = {"x", "y", "z"};
+      for (std::size_t j = 0; j < g.free.size(); ++j) {
+        bool known = false;
+        for (std::size_t a = 0; a < d; ++a) known = known || g.free[j] == axes[a];
+        if (!known)
+          fail(*this, k + "free", "= \"" + g.free[j] + "\" is not an axis of this " + std::to_string(dim) + "D case",
+               dim == 2 ? "give \"x\" or \"y\"" : "give \"x\", \"y\" or \"z\"");
+        if (std::count(g.free.begin(), g.free.end(), g.free[j]) > 1)
+          fail(*this, k + "free", "names \"" + g.free[j] + "\" twice", "name each free axis once");
+      }
+      if (g.free.empty() && (!g.load.empty() || g.mass != 0))
+        fail(*this, k + (g.load.empty() ? "mass" : "load"), "is given but the set has no free axis (free)",
+             "give the axes along which the set moves freely, e.g. free = [\"y\"], or remove load and mass");
+      if (!g.free.empty()) {
+        for (double w : g.angular_velocity)
+          if (w != 0)
+            fail(*this, k + "angular_velocity", "is not 0 on a set with free axes (free)",
+                 "a set with free axes moves as one body without rotation: remove angular_velocity");
+        const auto periodic_axis = [&](const std::string& a) {
+          return (a == "x" && !periodic.x.empty()) || (a == "y" && !periodic.y.empty()) ||
+                 (a == "z" && !periodic.z.empty());
+        };
+        for (const auto& a : g.free)
+          if (periodic_axis(a))
+            fail(*this, k + "free", "= \"" + a + "\" is a periodic axis ([periodic] " + a + ")",
+                 "a set free along a periodic axis is not supported (its grains wrap one by one): impose its "
+                 "velocity along " + a + " (remove it from free), or make the box not periodic along it");
+        for (std::size_t j = 0; j < grains.size(); ++j)
+          if (j != i && grains[j].fixed && fixed_set_tag(j) == fixed_set_tag(i))
+            fail(*this, k + "tag", "= \"" + fixed_set_tag(i) + "\" is also grains[" + std::to_string(j) +
+                                       "]'s: a set with free axes moves as one body of its own",
+                 "give the set with free axes a tag no other set has (or load its grains as one set: generator = "
+                 "\"csv\")");
+        bool rolling = contact.rolling_friction > 0;
+        for (const auto& f : friction) rolling = rolling || f.rolling_friction > 0;
+        if (rolling)
+          fail(*this, k + "free", "is given in a case with rolling resistance",
+               "a set with free axes is solved without rolling resistance: set the rolling friction to 0, or "
+               "remove free");
+        if (contact.solver != "gauss-seidel" || contact.anderson_depth > 0)
+          fail(*this, k + "free", "needs the plain sweeps (contact.solver = \"gauss-seidel\", no Anderson mixing)",
+               "set contact.solver = \"gauss-seidel\" and contact.anderson_depth = 0, or remove free");
+      }
+    }
     if (g.fixed)
       for (const auto& b : boundaries)
         if (b.name == fixed_set_tag(i))

@@ -76,6 +76,11 @@ struct GrainSetCase {
   std::vector<double> angular_velocity{};  // initial (fixed: held) spin about each body's centre [rad/s]
   bool fixed = false;                 // kinematic bodies: move with velocity and angular_velocity
   std::string tag{};                  // a fixed set's name in the force report; empty = "grains<index>"
+  double motion_start = 0;            // fixed set: its motion starts then [s]
+  double motion_end = 0;              // fixed set: at rest from then on [s]; 0 = never
+  std::vector<std::string> free{};    // fixed set: axes along which it moves freely as one body
+  std::vector<double> load{};         // fixed set with free axes: constant external force [N; 2D N/m]
+  double mass = 0;                    // its mass along the free axes [kg; 2D kg/m]; 0 = its grains'
   double radius = 1e-3;               // radius (smallest radius if radius_max is set) [m]
   double radius_max = 0;              // largest radius for polydisperse sets [m]; 0 = monodisperse
   std::string distribution = "uniform";

@@ -37,6 +37,12 @@ std::vector<std::string> grain_monitor_columns(const grains::GrainSystem<dim>& s
   };
   for (const auto& name : system.boundaries.tag_names) add(name);
   for (const auto& name : fixed_tags) add(name);
+  // fixed sets with free axes: their position (the mean of their bodies' centres) and velocity along them
+  for (std::size_t k = 0; k < fixed_tags.size(); ++k)
+    if (const auto* m = system.fixed_motion(int(k)); m && m->any_free())
+      for (const char* q : {"position_", "velocity_"})
+        for (int a = 0; a < dim; ++a)
+          if (m->free[std::size_t(a)]) c.push_back(q + fixed_tags[k] + "_" + axes[a]);
   return c;
 }
 
@@ -58,6 +64,14 @@ void grain_monitor_row(std::vector<double>& row, const grains::GrainSystem<dim>&
     for (int a = 0; a < dim; ++a) row.push_back(has ? system.fixed_force[k][a] : 0.0);
     for (int a = 0; a < Dim<dim>::n_spin; ++a) row.push_back(has ? system.fixed_torque[k][a] : 0.0);
   }
+  for (std::size_t k = 0; k < fixed_tags.size(); ++k)
+    if (const auto* m = system.fixed_motion(int(k)); m && m->any_free()) {
+      const auto x = system.fixed_set_position(int(k)), v = system.fixed_set_velocity(int(k));
+      for (int a = 0; a < dim; ++a)
+        if (m->free[std::size_t(a)]) row.push_back(x[a]);
+      for (int a = 0; a < dim; ++a)
+        if (m->free[std::size_t(a)]) row.push_back(v[a]);
+    }
 }
 
 namespace {

@@ -1,0 +1,251 @@
+// Fixed sets' motions (GrainSystem::set_fixed_motion; docs/grains.md, "Fixed sets: motion times, free
+// directions"):
+// - motion times: a fixed disk moving up at V from t0 to t1 (neither on a step boundary) has moved by
+//   V (t1 - t0) at the end (1e-12 m: the rounding of the sums of h V), not at all before t0; a grain
+//   resting on it is carried up with it (its displacement over the motion V (t1 - t0) within 1e-3 of
+//   it: the solver tolerance over the sub-steps), and the impulses balance: the summed force report
+//   times dt equals minus the grain's momentum change less its weight's impulse (1e-9 relative: the
+//   same impulses, summed two ways);
+// - dynamics: a plate free along y, on nothing, accelerates at (F + M g) / M exactly (to round-off,
+//   1e-12 relative), its imposed x velocity and its bodies' velocities identical (bit for bit), 2D and
+//   3D (free along z);
+// - statics: a plate free along y with mass M and load F on a jammed periodic layer of grains on a
+//   fixed base: at rest the base carries the grains' weight + M g + |F| and the plate's force report
+//   is -(F + M g), both to 1e-6 relative (the solver tolerance's order, as the fixed base's test of
+//   test_fixed.cpp), for a heavy and a light plate (M = 10 and 0.05 times a grain's mass: the light
+//   one is where an explicit servo of the plate oscillates); the plate is at rest (|v| < 1e-6 m/s);
+// - bad input: a negative mass, a load without a free axis, a free axis along a periodic one, a free
+//   set with an angular velocity, the whole-network solve options: errors naming what to do.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "grainflow/core/error.hpp"
+#include "helpers.hpp"
+
+using namespace grainflow;
+using namespace grainflow::grains;
+
+namespace {
+
+constexpr double r = 1e-3, rho = 2500, g = 9.81;
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(FixedSets, MotionTimesMoveTheSetOnlyWithinTheirWindow) {
+  GrainSystem<2> s;
+  s.set_friction(0, 0, 0.3);
+  s.gravity = Vec2(0, -g);
+  const double V = 0.02, t0 = 0.01237, t1 = 0.03011, dt = 1e-3;
+  const int disk = s.add_grain(Vec2(0, 0), r, rho, 0, Vec2(0, V));
+  s.set_fixed_group(disk, 0);
+  GrainSystem<2>::FixedMotion m;
+  m.velocity = Vec2(0, V);
+  m.start = t0;
+  m.end = t1;
+  s.set_fixed_motion(0, m);
+  const int grain = s.add_grain(Vec2(0, 2 * r + 1e-9), r, rho, 0);
+  const double y0 = s.bodies.x[grain].y();
+  double impulse = 0, y_start = 0;
+  for (int i = 0; i < 60; ++i) {
+    s.step(dt);
+    impulse += s.fixed_force[0].y() * dt;
+    if (i == 11) {  // t = 0.012 < t0
+      EXPECT_EQ(s.bodies.x[disk].y(), 0.0) << "at rest before motion_start";
+      y_start = s.bodies.x[grain].y();
+    }
+  }
+  EXPECT_NEAR(s.bodies.x[disk].y(), V * (t1 - t0), 1e-12);
+  EXPECT_EQ(s.bodies.v[disk].y(), 0.0) << "at rest after motion_end";
+  EXPECT_EQ(s.bodies.x[disk].x(), 0.0);
+  (void)y0;
+  // carried up with the disk (it rests on it before t0: y_start - y0 is its settling, below 1e-6 r)
+  // ... and it flies on after t1 (the disk stops under it): its rise while the disk moved is V (t1 - t0)
+  // plus the free flight since; the impulses balance whatever happened
+  const double mass = s.mass(grain);
+  const double momentum = mass * s.bodies.v[grain].y();
+  EXPECT_NEAR(impulse, -(momentum + mass * g * 60 * dt), 1e-9 * mass * g * 60 * dt);
+  EXPECT_GT(s.bodies.x[grain].y() - y_start, (1 - 1e-3) * V * (t1 - t0)) << "carried up by the disk";
+}
+
+TEST(FixedSets, MotionTimesCarryAGrainWithTheSet) {
+  // a grain on a disk moving up from t0 to t1 within one run, weighed: while the disk moves at
+  // constant V the grain rides it (the force report is its weight: no acceleration), and the grain's
+  // rise from t = 0.021 to 0.060 is V 0.039 s (1e-3 relative)
+  GrainSystem<2> s;
+  s.set_friction(0, 0, 0.3);
+  s.gravity = Vec2(0, -g);
+  const double V = 0.005, t0 = 0.0205, t1 = 0.0605, dt = 1e-3;
+  const int disk = s.add_grain(Vec2(0, 0), r, rho, 0);
+  s.set_fixed_group(disk, 0);
+  GrainSystem<2>::FixedMotion m;
+  m.velocity = Vec2(0, V);
+  m.start = t0;
+  m.end = t1;
+  s.set_fixed_motion(0, m);
+  const int grain = s.add_grain(Vec2(0, 2 * r + 1e-9), r, rho, 0);
+  double y_at_t0 = 0, y_at_t1 = 0, force = 0;
+  int n = 0;
+  for (int i = 0; i < 70; ++i) {
+    s.step(dt);
+    if (i == 20) y_at_t0 = s.bodies.x[grain].y();  // t = 0.021
+    if (i == 59) y_at_t1 = s.bodies.x[grain].y();  // t = 0.060
+    if (i >= 30 && i < 60) force += s.fixed_force[0].y(), ++n;  // riding at V
+  }
+  const double weight = s.mass(grain) * g;
+  EXPECT_NEAR(force / n, -weight, 1e-6 * weight) << "riding at constant V: the grain's weight";
+  EXPECT_NEAR(y_at_t1 - y_at_t0, V * 0.039, 1e-3 * V * 0.039);
+  EXPECT_NEAR(s.bodies.x[disk].y(), V * (t1 - t0), 1e-12);
+}
+
+template <int dim>
+void plate_on_nothing() {
+  using Vec = typename Dim<dim>::Vec;
+  GrainSystem<dim> s;
+  Vec grav = Vec::Zero();
+  grav[dim - 1] = -g;
+  s.gravity = grav;
+  Vec v = Vec::Zero();
+  v[0] = 0.3;  // imposed along x
+  for (int k = 0; k < 5; ++k) {
+    Vec x = Vec::Zero();
+    x[0] = 2 * k * r;
+    const int b = s.add_grain(x, r, rho, 0, v);
+    s.set_fixed_group(b, 0);
+  }
+  typename GrainSystem<dim>::FixedMotion m;
+  m.velocity = v;
+  m.free[dim - 1] = true;
+  m.mass = 0.02;
+  m.load[dim - 1] = 0.5;  // up, against a weight of 0.1962
+  m.load[0] = 7.0;        // along an imposed axis: no effect
+  s.set_fixed_motion(0, m);
+  const double a = (m.load[dim - 1] + m.mass * grav[dim - 1]) / m.mass;
+  const double dt = 1e-3;
+  for (int i = 0; i < 100; ++i) s.step(dt);
+  const double t = s.time;
+  EXPECT_NEAR(s.bodies.v[0][dim - 1], a * t, 1e-12 * std::abs(a * t));
+  // x_(n+1) = x_n + h v_(n+1): the sum of h (k h a) over the sub-steps, k = 1..N
+  EXPECT_EQ(s.bodies.v[0][0], 0.3) << "imposed along x";
+  for (int b = 1; b < 5; ++b) {
+    EXPECT_EQ(s.bodies.v[b], s.bodies.v[0]) << "one velocity for the set";
+    EXPECT_EQ(s.bodies.x[b][dim - 1], s.bodies.x[0][dim - 1]);
+  }
+  EXPECT_EQ(s.fixed_set_velocity(0), s.bodies.v[0]);
+  EXPECT_GT(s.fixed_set_position(0)[dim - 1], 0.49 * a * t * t);
+  EXPECT_LT(s.fixed_set_position(0)[dim - 1], 0.51 * a * t * t);
+}
+
+TEST(FixedSets, FreePlateOnNothingAcceleratesAtLoadPlusWeightOverMass2D) { plate_on_nothing<2>(); }
+TEST(FixedSets, FreePlateOnNothingAcceleratesAtLoadPlusWeightOverMass3D) { plate_on_nothing<3>(); }
+
+namespace {
+
+// A periodic layer (period 12 r): a fixed base row (group 0) at y = 0, three hexagonal layers of free
+// disks (friction 0.3), a plate row of fixed disks (group 1) on them, free along y, mass M, load F.
+struct Layer {
+  GrainSystem<2> s;
+  double grains_weight = 0;
+};
+
+void build_layer(Layer& l, double mass, double load) {
+  GrainSystem<2>& s = l.s;
+  s.set_friction(0, 0, 0.3);
+  s.gravity = Vec2(0, -g);
+  const double dy = std::sqrt(3.0) * r * (1 + 1e-6);
+  for (int row = 0; row <= 4; ++row)
+    for (int k = 0; k < 6; ++k) {
+      const double x = std::fmod((2 * k + 1 + (row % 2)) * r, 12 * r);
+      const int b = s.add_grain(Vec2(x, row * dy), r, rho, 0);
+      if (row == 0) s.set_fixed_group(b, 0);
+      if (row == 4) s.set_fixed_group(b, 1);
+      if (row > 0 && row < 4) l.grains_weight += s.mass(b) * g;
+    }
+  GrainSystem<2>::FixedMotion m;
+  m.free[1] = true;
+  m.mass = mass;
+  m.load = Vec2(0, load);
+  s.set_fixed_motion(1, m);
+  PeriodicBox<2> box;
+  box.axis = {true, false};
+  box.lo = Vec2(0, -1);
+  box.hi = Vec2(12 * r, 1);
+  s.set_periodic(box);
+}
+
+void plate_at_rest(double mass_factor) {
+  Layer l;
+  const double grain_mass = rho * std::numbers::pi * r * r;
+  const double M = mass_factor * grain_mass, F = -5.0 * grain_mass * g * 6;  // 5 grains' weight per plate disk
+  build_layer(l, M, F);
+  GrainSystem<2>& s = l.s;
+  const double dt = 1e-3;
+  for (int i = 0; i < 300; ++i) s.step(dt);
+  Vec2 base = Vec2::Zero(), plate = Vec2::Zero();
+  const int n = 100;
+  for (int i = 0; i < n; ++i) {
+    s.step(dt);
+    base += s.fixed_force[0] / n;
+    plate += s.fixed_force[1] / n;
+  }
+  const double total = l.grains_weight + M * g + std::abs(F);
+  EXPECT_NEAR(base.y(), -total, 1e-6 * total) << "the base carries the grains, the plate's weight and the load";
+  EXPECT_NEAR(plate.y(), -(F - M * g), 1e-6 * (std::abs(F) + M * g)) << "the plate's report is -(F + M g)";
+  // along x both plates are held (imposed): friction may keep a horizontal self-stress between them
+  // (statically indeterminate), which the layer's balance closes
+  EXPECT_NEAR(plate.x() + base.x(), 0.0, 1e-6 * total) << plate.x() << " " << base.x();
+  EXPECT_LT(std::abs(s.fixed_set_velocity(1).y()), 1e-6);
+  EXPECT_EQ(s.fixed_set_velocity(1).x(), 0.0);
+  for (int b = 0; b < static_cast<int>(s.n_bodies()); ++b) {
+    EXPECT_FALSE(std::isnan(s.bodies.v[b].norm()));
+  }
+}
+
+}  // namespace
+
+TEST(FixedSets, HeavyPlateWithALoadRestsOnAJammedLayer) { plate_at_rest(10.0); }
+TEST(FixedSets, LightPlateWithALoadRestsOnAJammedLayer) { plate_at_rest(0.05); }
+
+TEST(FixedSets, BadMotionsAreRefused) {
+  GrainSystem<2> s;
+  const int b = s.add_grain(Vec2(0, 0), r, rho, 0);
+  s.set_fixed_group(b, 0);
+  GrainSystem<2>::FixedMotion m;
+  m.free[1] = true;
+  m.mass = -1;
+  std::string e = error_of([&] { s.set_fixed_motion(0, m); });
+  EXPECT_NE(e.find("mass"), std::string::npos) << e;
+  m = {};
+  m.load = Vec2(0, -1);
+  e = error_of([&] { s.set_fixed_motion(0, m); });
+  EXPECT_NE(e.find("no free axis"), std::string::npos) << e;
+  m = {};
+  m.free[1] = true;
+  m.angular_velocity[0] = 1;
+  e = error_of([&] { s.set_fixed_motion(0, m); });
+  EXPECT_NE(e.find("angular velocity"), std::string::npos) << e;
+  e = error_of([&] { s.set_fixed_motion(3, {}); });
+  EXPECT_NE(e.find("no body"), std::string::npos) << e;
+  m = {};
+  m.free[0] = true;
+  s.set_fixed_motion(0, m);
+  PeriodicBox<2> box;
+  box.axis = {true, false};
+  box.lo = Vec2(-1, -1);
+  box.hi = Vec2(1, 1);
+  e = error_of([&] { s.set_periodic(box); });
+  EXPECT_NE(e.find("free along x, which is periodic"), std::string::npos) << e;
+  s.parameters.anderson_depth = 5;
+  e = error_of([&] { s.step(1e-3); });
+  EXPECT_NE(e.find("NLGS sweeps only"), std::string::npos) << e;
+}
