@@ -161,19 +161,6 @@ std::pair<std::size_t, std::string> add_grain_set(const Case& c, std::size_t ind
     const int group = int(std::find(fixed_tags.begin(), fixed_tags.end(), c.fixed_set_tag(index)) - fixed_tags.begin());
     try {
       for (std::size_t b = first_body; b < system.n_bodies(); ++b) system.set_fixed_group(int(b), group);
-      // motion times or free axes: the group's motion (GrainSystem::set_fixed_motion); else the bodies
-      // keep the velocities set above, as before
-      if (g.motion_start != 0 || g.motion_end != 0 || !g.free.empty()) {
-        typename grains::GrainSystem<dim>::FixedMotion m;
-        m.velocity = v;
-        for (std::size_t k = 0; k < g.angular_velocity.size(); ++k) m.angular_velocity[int(k)] = g.angular_velocity[k];
-        if (g.motion_start > 0) m.start = g.motion_start;
-        if (g.motion_end > 0) m.end = g.motion_end;
-        for (const auto& a : g.free) m.free[std::size_t(a[0] - 'x')] = true;
-        if (!g.load.empty()) m.load = to_vec<dim>(g.load);
-        m.mass = g.mass;
-        system.set_fixed_motion(group, m);
-      }
     } catch (const Error& e) {
       throw Error(e.message(), c.source + ": " + key + "tag", e.hint());
     }
@@ -456,6 +443,7 @@ Names build_system(const Case& c, grains::GrainSystem<dim>& system) {
   system.parameters = solver_parameters(c.contact);
   for (std::size_t i = 0; i < c.boundaries.size(); ++i) add_boundary(c, i, system, names);
   add_grain_sets(c, system, names);
+  set_fixed_motions(c, system);
   if (system.n_bodies() == 0) log::warning("the case has no grains");
   Vec<dim> lo = Vec<dim>::Zero(), hi = Vec<dim>::Zero();
   if (!c.domain_min.empty()) lo = to_vec<dim>(c.domain_min), hi = to_vec<dim>(c.domain_max);
@@ -469,6 +457,32 @@ Names build_system(const Case& c, grains::GrainSystem<dim>& system) {
   return names;
 }
 
+template <int dim>
+void set_fixed_motions(const Case& c, grains::GrainSystem<dim>& system) {
+  const std::vector<std::string> fixed_tags = c.fixed_tags();
+  for (std::size_t i = 0; i < c.grains.size(); ++i) {
+    const GrainSetCase& g = c.grains[i];
+    if (!g.fixed || (g.motion_start == 0 && g.motion_end == 0 && g.free.empty())) continue;
+    const int group = int(std::find(fixed_tags.begin(), fixed_tags.end(), c.fixed_set_tag(i)) - fixed_tags.begin());
+    typename grains::GrainSystem<dim>::FixedMotion m;
+    m.velocity = to_vec<dim>(g.velocity);
+    for (std::size_t k = 0; k < g.angular_velocity.size(); ++k) m.angular_velocity[int(k)] = g.angular_velocity[k];
+    if (g.motion_start > 0) m.start = g.motion_start;
+    if (g.motion_end > 0) m.end = g.motion_end;
+    for (const auto& a : g.free) m.free[std::size_t(a[0] - 'x')] = true;
+    if (!g.load.empty()) m.load = to_vec<dim>(g.load);
+    m.mass = g.mass;
+    try {
+      system.set_fixed_motion(group, m);
+    } catch (const Error& e) {
+      throw Error(e.message(), c.source + ": grains[" + std::to_string(i) + "]" + (g.free.empty() ? "" : ".free"),
+                  e.hint());
+    }
+  }
+}
+
+template void set_fixed_motions<2>(const Case&, grains::GrainSystem<2>&);
+template void set_fixed_motions<3>(const Case&, grains::GrainSystem<3>&);
 template void start_motion<2>(const BoundaryCase&, grains::GrainSystem<2>&, double);
 template void start_motion<3>(const BoundaryCase&, grains::GrainSystem<3>&, double);
 template Names build_system<2>(const Case&, grains::GrainSystem<2>&);

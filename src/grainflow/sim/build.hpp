@@ -28,6 +28,11 @@ template <int dim>
 void start_motion(const BoundaryCase& b, grains::GrainSystem<dim>& system,
                   double start = -std::numeric_limits<double>::infinity());
 
+// The fixed sets' motions (motion times, free axes; GrainSystem::set_fixed_motion): not in the grain
+// state, so build_system sets them and a restart sets them again after loading the checkpoint.
+template <int dim>
+void set_fixed_motions(const Case& c, grains::GrainSystem<dim>& system);
+
 // The grains' periodic box of a case (docs/grains.md, "Periodic boxes"): [periodic] x, y, z. In a
 // coupled case (mesh_lo, mesh_hi: the fluid mesh's bounding box) the fluid's periodic boundary pairs
 // give it: each offset must be along one axis and as long as the mesh there; a span given in

@@ -94,6 +94,7 @@ class CoupledRun final : public RunModel {
     try {
       system_.load(in);
       system_.parameters = solver_parameters(case_.contact);
+      set_fixed_motions(case_, system_);  // not in the checkpoint (build.hpp)
       fluid_->solver().load(in);
     } catch (const Error& e) {
       throw Error(e.message(), dir + "/checkpoint.bin", e.hint());

@@ -218,6 +218,7 @@ class GrainModel final : public RunModel {
   void load(std::istream& in, const std::string&, long) override {
     system_.load(in);
     system_.parameters = solver_parameters(case_.contact);
+    set_fixed_motions(case_, system_);  // not in the checkpoint (build.hpp)
     set_periodic(case_, periodic_box<dim>(case_), system_);
   }
 
