@@ -194,6 +194,28 @@ void bind_grain_system(py::module_& m, const char* name) {
           },
           "Per fixed set (group; Simulation.fixed_tags names them): the free grains' contact force on it, the "
           "mean over the last step, (n_sets, dim) copy [N; N/m in 2D]; the monitors' force_<tag>_*.")
+      .def(
+          "fixed_set_position",
+          [](const System& s, int group) {
+            py::array_t<double> a(static_cast<py::ssize_t>(dim));
+            auto r = a.mutable_unchecked<1>();
+            const auto x = s.fixed_set_position(group);
+            for (int k = 0; k < dim; ++k) r(k) = x[k];
+            return a;
+          },
+          py::arg("group"),
+          "A fixed set's mean centre of its bodies, (dim,) copy [m] (with free axes, [[grains]] free: the "
+          "monitors' position_<tag>_*; docs/grains.md, \"Fixed sets: motion times, free directions\").")
+      .def(
+          "fixed_set_velocity",
+          [](const System& s, int group) {
+            py::array_t<double> a(static_cast<py::ssize_t>(dim));
+            auto r = a.mutable_unchecked<1>();
+            const auto v = s.fixed_set_velocity(group);
+            for (int k = 0; k < dim; ++k) r(k) = v[k];
+            return a;
+          },
+          py::arg("group"), "A fixed set's velocity (its first body's: a set with free axes moves as one), (dim,) copy [m/s].")
       .def_property_readonly(
           "fixed_torque",
           [](const System& s) {

@@ -95,26 +95,35 @@ def measure(out_dir, t_from, blocks, margin=BULK_MARGIN):
     res["iterations_mean"] = float(mon["solver_iterations"][w].mean())
 
     # profiles first: L and the plates' heights from the fixed disks
+    # (at imposed pressure the top plate moves along y: the strips reach 2 d above its first height,
+    # the profile is cut at its lowest height of the window, the gap is its mean)
     n = 0
     area = mom = None
+    y_tops = []
     for t, x, v, r, xf in frames(out_dir, t_from):
         if area is None:
-            y_top = xf[:, 1].max()
             L = len(xf) // 2 * D          # two plates of L / d touching disks of diameter d
-            edges = np.arange(D / 2, y_top - D / 2 + 1e-12, D / 4)
+            edges = np.arange(D / 2, xf[:, 1].max() + 1.5 * D + 1e-12, D / 4)
             area = np.zeros(len(edges) - 1)
             mom = np.zeros_like(area)
+        y_tops.append(xf[:, 1].max())
         a = strip_areas(x[:, 1], r, edges)
         area += a.sum(axis=0)
         mom += (a * v[:, 0:1]).sum(axis=0)
         n += 1
     if n == 0:
         raise SystemExit(f"{out_dir}: no output from t = {t_from}")
+    y_top = float(np.mean(y_tops))
+    res["gap_free_std"] = float(np.std(y_tops))
+    area_all = area.sum()
+    cut = edges <= min(y_tops) - D / 2 + 1e-12
+    edges = edges[cut]
+    area, mom = area[: len(edges) - 1], mom[: len(edges) - 1]
     yc = 0.5 * (edges[1:] + edges[:-1])
     dy = edges[1] - edges[0]
     phi = area / (n * L * dy)
     u = np.where(area > 0, mom / np.maximum(area, 1e-300), 0.0)
-    bulk = (yc > D / 2 + margin) & (yc < y_top - D / 2 - margin)
+    bulk = (yc > D / 2 + margin) & (yc < min(y_tops) - D / 2 - margin)
     wts = area[bulk]
     A = np.vstack([np.ones(bulk.sum()), yc[bulk]]).T
     sw = np.sqrt(wts)
@@ -126,9 +135,10 @@ def measure(out_dir, t_from, blocks, margin=BULK_MARGIN):
     res["gamma_dot"] = float(gamma)
     res["phi_bulk"] = float(phi[bulk].mean())
     res["phi_bulk_std"] = float(phi[bulk].std())
-    res["phi_gap"] = float(area.sum() / (n * L * (y_top - D)))
+    res["phi_gap"] = float(area_all / (n * L * (y_top - D)))
     res["u_bottom_layer"] = float(u[(yc > D / 2) & (yc < D)].mean())
-    res["u_top_layer"] = float(u[(yc < y_top - D / 2) & (yc > y_top - D)].mean())
+    y_low = min(y_tops)  # the top plate's lowest height (its height at constant volume)
+    res["u_top_layer"] = float(u[(yc < y_low - D / 2) & (yc > y_low - D)].mean())
     res["profile"] = {"y": yc.tolist(), "phi": phi.tolist(), "u": u.tolist()}
 
     fty, ftx = mon["force_top_y"][w], mon["force_top_x"][w]
@@ -177,7 +187,7 @@ def main():
         print(json.dumps(results, indent=1))
         return
     for r in results:
-        print(f"{r['dir']}: window [{r['from']:g}, {r['to']:g}] s, {r['frames']} frames, gap {r['gap_free'] / D:.2f} d, "
+        print(f"{r['dir']}: window [{r['from']:g}, {r['to']:g}] s, {r['frames']} frames, gap {r['gap_free'] / D:.2f} d (std {r['gap_free_std'] / D:.3f} d), "
               f"bulk {r['margin']:g} d from the plates, "
               f"substeps <= {r['substeps_max']}, halvings {r['halvings']}, unconverged steps {r['unconverged_steps']}, "
               f"{r['iterations_mean']:.0f} sweeps/step")

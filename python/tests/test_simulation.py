@@ -146,3 +146,39 @@ def test_errors_have_the_cli_messages(tmp_path, case_file, cli):
         grainflow.Simulation.restart(str(tmp_path / "nothing"))
     with pytest.raises(grainflow.Error, match="overrides apply to a case file's path"):
         grainflow.Simulation(grainflow.load_case(str(case_file)), str(tmp_path / "x"), ["time.end=1"])
+
+
+def test_fixed_set_with_a_free_axis_from_python(tmp_path):
+    # A plate free along y ([[grains]] free = ["y"], load, mass; docs/grains.md, "Fixed sets: motion
+    # times, free directions") on nothing accelerates at (F + M g) / M exactly (to round-off, 1e-12);
+    # GrainSystem.fixed_set_velocity and fixed_set_position read it (the monitors' velocity_<tag>_y,
+    # position_<tag>_y); its imposed x velocity is kept.
+    case = tmp_path / "plate.toml"
+    case.write_text("""dim = 2
+[time]
+dt = 1e-3
+end = 0.05
+[output]
+interval = 0.05
+checkpoint_interval = 0
+[[grains]]
+generator = "lattice"
+min = [0.0, -0.001]
+max = [0.01, 0.001]
+radius = 1e-3
+fixed = true
+velocity = [0.2, 0.0]
+free = ["y"]
+load = [0.0, 0.5]
+mass = 0.02
+tag = "plate"
+""")
+    sim = grainflow.Simulation(str(case), str(tmp_path / "out"), [], quiet=True)
+    group = sim.fixed_tags.index("plate")
+    while not sim.finished:
+        sim.step()
+    a = (0.5 - 0.02 * 9.81) / 0.02
+    v = sim.grains.fixed_set_velocity(group)
+    assert v[1] == pytest.approx(a * sim.time, rel=1e-12)
+    assert v[0] == 0.2
+    assert sim.grains.fixed_set_position(group)[1] > 0.4 * a * sim.time**2

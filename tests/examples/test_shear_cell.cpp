@@ -65,12 +65,14 @@ struct ShearResult {
   std::size_t bulk_strips = 0, grains = 0;
 };
 
-ShearResult measure_shear(const std::string& dir, double t0, double t1) {
+// y_top: the top plate's height for the profiles (its lowest over the window when it moves; NaN: the
+// first output's); h is then its mean less d (mean_top).
+ShearResult measure_shear(const std::string& dir, double t0, double t1, double y_top = NAN, double mean_top = NAN) {
   ShearResult s;
   const auto frames = read_frames(dir);
   const auto m = io::read_monitor_csv(dir + "/monitors.csv");
-  const double y_top = top_plate_height(dir);
-  s.h = y_top - d;
+  if (std::isnan(y_top)) y_top = top_plate_height(dir);
+  s.h = (std::isnan(mean_top) ? y_top : mean_top) - d;
   const Frame &f0 = frame_at(frames, t0), &f1 = frame_at(frames, t1);
   s.grains = f1.size();
   // The plates' forces over (f0.time, f1.time]: each row is the mean over its step.
@@ -101,7 +103,7 @@ ShearResult measure_shear(const std::string& dir, double t0, double t1) {
   for (std::size_t i = 0; i < f1.size(); ++i) s.momentum_scale += rho_s * std::numbers::pi * f1.r[i] * f1.r[i] * V;
   // Profiles in strips of d/4 between the plates' disks (tops at d/2 and y_top - d/2).
   const double dy = d / 4, y0 = d / 2;
-  const int ns = int(std::round(s.h / dy));
+  const int ns = int(std::round((y_top - d) / dy));
   std::vector<double> area(std::size_t(ns), 0.0), mom(std::size_t(ns), 0.0);
   int used = 0;
   for (const Frame& f : frames) {
@@ -170,6 +172,67 @@ TEST(ShearCellExample, PlaneShearBetweenRoughPlatesFollowsTheChutesMuOfI) {
   // The chute's mu(I) and phi(I).
   EXPECT_NEAR(s.mu, mu_chute, 0.02);
   EXPECT_NEAR(s.phi_bulk, phi_chute, 0.01);
+}
+
+// The same cell at imposed pressure (case-pressure.toml: make_case.py shear --pressure 137, the pressure of
+// the constant-volume fill 0.75, README): the top plate moves along x at V and is free along y under the
+// load -P L (free = ["y"], its mass M its 40 disks'; docs/grains.md, "Fixed sets: motion times, free
+// directions"), run to 1 s, window [0.3, 1] s. Checks:
+//  - the plate's momentum balance through the report, exact (the implicit solve makes the contact
+//    impulses and the plate's velocity one solution): the grains' y-impulse on the plate over the
+//    window equals M (v(t1) - v(t0)) + P L (t1 - t0), to 1e-9 of P L (t1 - t0) (round-off of the sums);
+//  - its mean P_top (= P + M dv / (L T)) within 1% of P, the plates' y-balance as above;
+//  - mu and phi_bulk on the chute's mu(I), phi(I), with the bounds of the constant-volume test above
+//    (the same window; the full 10 s run at imposed pressure gives mu 0.0003 below the line and phi
+//    0.0017 above it, README);
+//  - the gap: the same pressure as the 0.75 fill, so the same mean gap, 20.98 d (README), within 2% (the
+//    bound on phi_bulk, 0.01 of 0.76, over a window whose gap fluctuates by 0.1 d rms).
+// Fails (checked, README "The test"): the set's weight on an imposed axis only (no free axis: the plate
+// keeps its height, the momentum check fails), the load doubled (P = 274 Pa, the gap check fails:
+// the layer compacts by 0.5 d).
+TEST(ShearCellExample, PlaneShearAtImposedPressureFollowsTheChutesMuOfI) {
+  const double t0 = 0.3, t1 = 1.0, P = 137.0, M = 40 * rho_s * std::numbers::pi * 1e-6;
+  const fs::path dir = scratch_root() / "shear-cell-2d-pressure";
+  fs::remove_all(dir);
+  const sim::Case c = sim::load_case(source_dir() + "/examples/shear-cell-2d/case-pressure.toml",
+                                     {"time.end=1", "output.interval=0.01"});
+  sim::RunSettings settings;
+  settings.output_dir = dir.string();
+  settings.quiet = true;
+  sim::run_case(c, settings);
+  const auto m = io::read_monitor_csv(dir.string() + "/monitors.csv");
+  const auto t = m.column("time"), fty = m.column("force_top_y"), y = m.column("position_top_y"),
+             vy = m.column("velocity_top_y");
+  double impulse = 0, prev = 0, v0 = NAN, v1 = NAN, y_low = INFINITY, y_sum = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    const double step = t[i] - prev;
+    prev = t[i];
+    if (std::abs(t[i] - t0) < 1e-9) v0 = vy[i];
+    if (std::abs(t[i] - t1) < 1e-9) v1 = vy[i];
+    if (t[i] <= t0 + 1e-9 || t[i] > t1 + 1e-9) continue;
+    impulse += fty[i] * step;
+    y_low = std::min(y_low, y[i]);
+    y_sum += y[i];
+    ++n;
+  }
+  ASSERT_FALSE(std::isnan(v0));
+  ASSERT_FALSE(std::isnan(v1));
+  const double T = t1 - t0;
+  EXPECT_NEAR(impulse, M * (v1 - v0) + P * L * T, 1e-9 * P * L * T) << "the plate's momentum balance";
+  const ShearResult s = measure_shear(dir.string(), t0, t1, y_low, y_sum / n);
+  const double mu_chute = 0.290 + 0.983 * s.I, phi_chute = 0.805 - 0.287 * s.I;
+  std::printf("[shear-cell-2d, P = 137 Pa] P = %.2f Pa, tau = %.2f Pa, mu = %.4f (chute %.4f), I = %.4f, phi_bulk = "
+              "%.4f (chute %.4f), gap %.3f d (lowest %.3f d), sum_y / P = %.4f\n",
+              s.P, s.tau, s.mu, mu_chute, s.I, s.phi_bulk, phi_chute, s.h / d, (y_low - d) / d, s.sum_y / s.P);
+  ASSERT_EQ(s.grains, 800u);
+  ASSERT_GT(s.bulk_strips, 32u);
+  EXPECT_NEAR(impulse / (L * T), P, 0.01 * P);
+  EXPECT_LT(std::abs(s.sum_y), 0.05 * s.P);
+  EXPECT_GT(s.gamma_dot * s.h / V, 0.6);
+  EXPECT_NEAR(s.mu, mu_chute, 0.02);
+  EXPECT_NEAR(s.phi_bulk, phi_chute, 0.01);
+  EXPECT_NEAR(s.h / d, 20.98, 0.02 * 20.98);
 }
 
 }  // namespace grainflow::examples
