@@ -187,9 +187,9 @@ TEST(ShearCellExample, PlaneShearBetweenRoughPlatesFollowsTheChutesMuOfI) {
 //    0.0017 above it, README);
 //  - the gap: the same pressure as the 0.75 fill, so the same mean gap, 20.98 d (README), within 2% (the
 //    bound on phi_bulk, 0.01 of 0.76, over a window whose gap fluctuates by 0.1 d rms).
-// Fails (checked, README "The test"): the set's weight on an imposed axis only (no free axis: the plate
-// keeps its height, the momentum check fails), the load doubled (P = 274 Pa, the gap check fails:
-// the layer compacts by 0.5 d).
+// Fails (checked, README "The test"): the load doubled in the case (P = 274 Pa: the momentum balance at
+// 137 Pa and P_top fail, 274 Pa measured; the gap, 0.7 s after the start, stays within its 2 %), no load
+// (load = [0, 0]: the grains push the plate away, P_top 0.006 Pa, mu 0.73 against the law's 4.3).
 TEST(ShearCellExample, PlaneShearAtImposedPressureFollowsTheChutesMuOfI) {
   const double t0 = 0.3, t1 = 1.0, P = 137.0, M = 40 * rho_s * std::numbers::pi * 1e-6;
   const fs::path dir = scratch_root() / "shear-cell-2d-pressure";
