@@ -14,6 +14,7 @@
 //   is -(F + M g), both to 1e-6 relative (the solver tolerance's order, as the fixed base's test of
 //   test_fixed.cpp), for a heavy and a light plate (M = 10 and 0.05 times a grain's mass: the light
 //   one is where an explicit servo of the plate oscillates); the plate is at rest (|v| < 1e-6 m/s);
+//   in 3D a sphere free along z with a load on a column of two spheres, the same checks;
 // - bad input: a negative mass, a load without a free axis, a free axis along a periodic one, a free
 //   set with an angular velocity, the whole-network solve options: errors naming what to do.
 #include <gtest/gtest.h>
@@ -215,6 +216,43 @@ void plate_at_rest(double mass_factor) {
 
 TEST(FixedSets, HeavyPlateWithALoadRestsOnAJammedLayer) { plate_at_rest(10.0); }
 TEST(FixedSets, LightPlateWithALoadRestsOnAJammedLayer) { plate_at_rest(0.05); }
+
+// 3D: a column of two free spheres on a fixed one, a fixed sphere on top free along z with load F and
+// mass M (the masked update and the unpaired 3D sweep): at rest the base carries 2 m g + M g + |F| and
+// the top's report is -(F + M g), 1e-6 relative as in 2D; the top at rest along x, y exactly.
+TEST(FixedSets, FreeSphereWithALoadRestsOnAColumn3D) {
+  GrainSystem<3> s;
+  s.set_friction(0, 0, 0.3);
+  s.gravity = Vec3(0, 0, -g);
+  const double gap = 1e-9;
+  const int base = s.add_grain(Vec3(0, 0, 0), r, rho, 0);
+  s.set_fixed_group(base, 0);
+  const int a = s.add_grain(Vec3(0, 0, 2 * r + gap), r, rho, 0);
+  const int b = s.add_grain(Vec3(0, 0, 4 * r + 2 * gap), r, rho, 0);
+  const int top = s.add_grain(Vec3(0, 0, 6 * r + 3 * gap), r, rho, 0);
+  s.set_fixed_group(top, 1);
+  const double m = s.mass(a), M = 3 * m, F = -20 * m * g;
+  GrainSystem<3>::FixedMotion mo;
+  mo.free[2] = true;
+  mo.mass = M;
+  mo.load = Vec3(0, 0, F);
+  s.set_fixed_motion(1, mo);
+  const double dt = 1e-3;
+  for (int i = 0; i < 200; ++i) s.step(dt);
+  Vec3 fb = Vec3::Zero(), ft = Vec3::Zero();
+  for (int i = 0; i < 100; ++i) {
+    s.step(dt);
+    fb += s.fixed_force[0] / 100;
+    ft += s.fixed_force[1] / 100;
+  }
+  const double total = 2 * m * g + M * g + std::abs(F);
+  EXPECT_NEAR(fb.z(), -total, 1e-6 * total);
+  EXPECT_NEAR(ft.z(), -(F - M * g), 1e-6 * (std::abs(F) + M * g));
+  EXPECT_EQ(s.bodies.v[top].x(), 0.0);
+  EXPECT_EQ(s.bodies.v[top].y(), 0.0);
+  EXPECT_LT(std::abs(s.bodies.v[top].z()), 1e-6);
+  EXPECT_LT(std::abs(s.bodies.x[b].z() - 4 * r), 1e-6 * r);
+}
 
 TEST(FixedSets, BadMotionsAreRefused) {
   GrainSystem<2> s;

@@ -6,7 +6,7 @@
 //   last grains output compared byte for byte), reports position_plate_y and velocity_plate_y, and
 //   the plate falls onto the layer and rests on it (its height ends within the layer's top + a
 //   diameter, its vertical force balances the load and its weight within 5 % over the last 0.1 s: a
-//   sheared layer fluctuates);
+//   sheared layer fluctuates); a restart that changes its free axes, load or mass is refused;
 // - grainflow check accepts it;
 // - bad keys are named with the file and key, and say what to do.
 #include <gtest/gtest.h>
@@ -114,6 +114,12 @@ TEST(FixedPlateRun, PlateAtImposedLoadRestartsBitForBit) {
   double mean = 0;
   for (std::size_t i = fy.size() - 50; i < fy.size(); ++i) mean += fy[i] / 50;
   EXPECT_NEAR(mean, weight_and_load, 0.05 * weight_and_load) << "the grains hold the plate up";
+  // a restart cannot change the set's free axes, load or mass (the checkpoint's state was made with them)
+  // (free = [] with the load given fails the case's own check first)
+  for (const char* k : {"grains[2].load=[0.0, -3.0]", "grains[2].mass=2e-3"}) {
+    const std::string e = error_of([&] { sim::restart_run(b, {"time.end=0.4", k}, quiet(b)); });
+    EXPECT_NE(e.find("is held by the checkpoint"), std::string::npos) << k << ": " << e;
+  }
   // the base at rest before motion_start (0.05 s), then moving at -0.02 m/s along x
   const auto g0 = io::read_vtp(io::resolve_pvd_file(a + "/grains.pvd", ea.front()));
   const auto g1 = io::read_vtp(io::resolve_pvd_file(a + "/grains.pvd", ea.back()));
