@@ -106,8 +106,11 @@ def measure(out_dir, t_from, blocks, margin=BULK_MARGIN):
             edges = np.arange(D / 2, xf[:, 1].max() + 1.5 * D + 1e-12, D / 4)
             area = np.zeros(len(edges) - 1)
             mom = np.zeros_like(area)
+            area_gap = 0.0
         y_tops.append(xf[:, 1].max())
         a = strip_areas(x[:, 1], r, edges)
+        # the grains' area below this frame's top plate disks (the strips that end below them)
+        area_gap += a.sum(axis=0)[edges[1:] <= y_tops[-1] - D / 2 + 1e-12].sum()
         area += a.sum(axis=0)
         mom += (a * v[:, 0:1]).sum(axis=0)
         n += 1
@@ -115,7 +118,6 @@ def measure(out_dir, t_from, blocks, margin=BULK_MARGIN):
         raise SystemExit(f"{out_dir}: no output from t = {t_from}")
     y_top = float(np.mean(y_tops))
     res["gap_free_std"] = float(np.std(y_tops))
-    area_all = area.sum()
     cut = edges <= min(y_tops) - D / 2 + 1e-12
     edges = edges[cut]
     area, mom = area[: len(edges) - 1], mom[: len(edges) - 1]
@@ -135,7 +137,7 @@ def measure(out_dir, t_from, blocks, margin=BULK_MARGIN):
     res["gamma_dot"] = float(gamma)
     res["phi_bulk"] = float(phi[bulk].mean())
     res["phi_bulk_std"] = float(phi[bulk].std())
-    res["phi_gap"] = float(area_all / (n * L * (y_top - D)))
+    res["phi_gap"] = float(area_gap / (n * L * (y_top - D)))
     res["u_bottom_layer"] = float(u[(yc > D / 2) & (yc < D)].mean())
     y_low = min(y_tops)  # the top plate's lowest height (its height at constant volume)
     res["u_top_layer"] = float(u[(yc < y_low - D / 2) & (yc > y_low - D)].mean())
