@@ -14,7 +14,8 @@
 //   is -(F + M g), both to 1e-6 relative (the solver tolerance's order, as the fixed base's test of
 //   test_fixed.cpp), for a heavy and a light plate (M = 10 and 0.05 times a grain's mass: the light
 //   one is where an explicit servo of the plate oscillates); the plate is at rest (|v| < 1e-6 m/s);
-//   in 3D a sphere free along z with a load on a column of two spheres, the same checks;
+//   in 3D a sphere free along z with a load on a column of two spheres, the same checks, with the set
+//   its contact's body b and its body a;
 // - bad input: a negative mass, a load without a free axis, a free axis along a periodic one, a free
 //   set with an angular velocity, the whole-network solve options: errors naming what to do.
 #include <gtest/gtest.h>
@@ -219,17 +220,21 @@ TEST(FixedSets, LightPlateWithALoadRestsOnAJammedLayer) { plate_at_rest(0.05); }
 
 // 3D: a column of two free spheres on a fixed one, a fixed sphere on top free along z with load F and
 // mass M (the masked update and the unpaired 3D sweep): at rest the base carries 2 m g + M g + |F| and
-// the top's report is -(F + M g), 1e-6 relative as in 2D; the top at rest along x, y exactly.
-TEST(FixedSets, FreeSphereWithALoadRestsOnAColumn3D) {
+// the top's report is -(F + M g), 1e-6 relative as in 2D; the top at rest along x, y exactly. Added
+// last, the top is its contact's body b; added first, its body a (the set's side of the Delassus
+// block and of the warm start, setup_driven_contacts).
+namespace {
+void sphere_on_a_column(bool top_first) {
   GrainSystem<3> s;
   s.set_friction(0, 0, 0.3);
   s.gravity = Vec3(0, 0, -g);
   const double gap = 1e-9;
+  const int first = top_first ? s.add_grain(Vec3(0, 0, 6 * r + 3 * gap), r, rho, 0) : -1;
   const int base = s.add_grain(Vec3(0, 0, 0), r, rho, 0);
   s.set_fixed_group(base, 0);
   const int a = s.add_grain(Vec3(0, 0, 2 * r + gap), r, rho, 0);
   const int b = s.add_grain(Vec3(0, 0, 4 * r + 2 * gap), r, rho, 0);
-  const int top = s.add_grain(Vec3(0, 0, 6 * r + 3 * gap), r, rho, 0);
+  const int top = top_first ? first : s.add_grain(Vec3(0, 0, 6 * r + 3 * gap), r, rho, 0);
   s.set_fixed_group(top, 1);
   const double m = s.mass(a), M = 3 * m, F = -20 * m * g;
   GrainSystem<3>::FixedMotion mo;
@@ -252,7 +257,18 @@ TEST(FixedSets, FreeSphereWithALoadRestsOnAColumn3D) {
   EXPECT_EQ(s.bodies.v[top].y(), 0.0);
   EXPECT_LT(std::abs(s.bodies.v[top].z()), 1e-6);
   EXPECT_LT(std::abs(s.bodies.x[b].z() - 4 * r), 1e-6 * r);
+  bool set_is_a = false, set_is_b = false;
+  for (std::size_t c = 0; c < s.contacts().size(); ++c) {
+    set_is_a = set_is_a || s.contacts().body_a[c] == top;
+    set_is_b = set_is_b || s.contacts().body_b[c] == top;
+  }
+  EXPECT_EQ(set_is_a, top_first) << "the side of the set in its contact";
+  EXPECT_EQ(set_is_b, !top_first);
 }
+}  // namespace
+
+TEST(FixedSets, FreeSphereWithALoadRestsOnAColumn3D) { sphere_on_a_column(false); }
+TEST(FixedSets, FreeSphereWithALoadRestsOnAColumn3DTheSetFirst) { sphere_on_a_column(true); }
 
 TEST(FixedSets, BadMotionsAreRefused) {
   GrainSystem<2> s;

@@ -157,6 +157,7 @@ TEST(FixedPlateRun, BadKeysAreNamed) {
   expect({"grains[2].free=[\"y\", \"y\"]"}, "grains[2].free", "twice");
   expect({"grains[2].angular_velocity=[1.0]"}, "grains[2].angular_velocity", "free axes");
   expect({"grains[2].tag=\"base\""}, "grains[2].tag", "moves as one body");
+  expect({"grains[1].fixed=true", "grains[1].tag=\"base\""}, "grains[0].tag", "motion times are the tag's");
   expect({"contact.solver=\"apgd\""}, "grains[2].free", "gauss-seidel");
   expect({"contact.rolling_friction=0.1"}, "grains[2].free", "rolling resistance");
   expect({"fluid.mesh=\"channel.msh\""}, "grains[2].free", "coupled case");

@@ -408,6 +408,15 @@ void Case::validate() const {
           if ((std::string(key) == "motion_start" ? g.motion_start : g.motion_end) != 0)
             fail(*this, k + key, "is given but the set has no velocity or angular_velocity",
                  "give the set a velocity or an angular_velocity, or remove " + std::string(key));
+      // the motion is the fixed group's (GrainSystem::set_fixed_motion): a set sharing the tag would
+      // move with it (a set with free axes: below)
+      if (g.free.empty() && (g.motion_start != 0 || g.motion_end != 0))
+        for (std::size_t j = 0; j < grains.size(); ++j)
+          if (j != i && grains[j].fixed && grains[j].free.empty() && fixed_set_tag(j) == fixed_set_tag(i))
+            fail(*this, k + "tag", "= \"" + fixed_set_tag(i) + "\" is also grains[" + std::to_string(j) +
+                                       "]'s: the motion times are the tag's, and its grains would move with this set",
+                 "give the set with motion times a tag no other set has (or the same motion to one set loading all "
+                 "its grains: generator = \"csv\")");
       static const char* axes[] = {"x", "y", "z"};
       for (std::size_t j = 0; j < g.free.size(); ++j) {
         bool known = false;
