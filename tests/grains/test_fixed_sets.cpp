@@ -270,6 +270,69 @@ void sphere_on_a_column(bool top_first) {
 TEST(FixedSets, FreeSphereWithALoadRestsOnAColumn3D) { sphere_on_a_column(false); }
 TEST(FixedSets, FreeSphereWithALoadRestsOnAColumn3DTheSetFirst) { sphere_on_a_column(true); }
 
+// The sub-step rule counts what a fixed set with a motion can reach within the step
+// (GrainSystem::fixed_motion_speed), not only the bodies' present speeds: (i) a light plate (M = 1e-4
+// kg/m, a hundredth of a grain) under a load of 2 N/m, dropped from 1.5 mm above a grain on a fixed
+// disk, reaches 20 m/s within one 1 ms step (1 sub-step by the bodies' speeds alone: it passed
+// through the grain and the base, found in review); with the rule it lands on the grain and rests: the
+// base then carries m g + M g + |F| to 1e-6 (the statics above); (ii) a fixed disk at rest that
+// starts moving up at 5 m/s half-way through a step, 1.5 mm below a free grain (no gravity): the grain
+// is struck and leaves at the disk's speed (perfectly inelastic, 1e-6 relative: the tolerance's
+// order), never overlapping it by more than the solver's tolerance's order (1e-6 m).
+TEST(FixedSets, SubStepRuleCountsALoadedPlatesAcceleration) {
+  {
+    GrainSystem<2> s;
+    s.set_friction(0, 0, 0.3);
+    s.gravity = Vec2(0, -g);
+    const int base = s.add_grain(Vec2(0, 0), r, rho, 0);
+    s.set_fixed_group(base, 0);
+    const int grain = s.add_grain(Vec2(0, 2 * r + 1e-9), r, rho, 0);
+    const int plate = s.add_grain(Vec2(0, 4 * r + 1.5e-3), r, rho, 0);
+    s.set_fixed_group(plate, 1);
+    const double M = 1e-4, F = -2.0, m = s.mass(grain);
+    GrainSystem<2>::FixedMotion mo;
+    mo.free[1] = true;
+    mo.mass = M;
+    mo.load = Vec2(0, F);
+    s.set_fixed_motion(1, mo);
+    const double dt = 1e-3;
+    for (int i = 0; i < 100; ++i) {
+      s.step(dt);
+      ASSERT_GT(s.bodies.x[plate].y() - s.bodies.x[grain].y(), 2 * r - 1e-5) << "step " << i;
+      ASSERT_GT(s.bodies.x[grain].y(), 2 * r - 1e-5) << "step " << i;
+    }
+    double fb = 0;
+    for (int i = 0; i < 50; ++i) {
+      s.step(dt);
+      fb += s.fixed_force[0].y() / 50;
+    }
+    const double total = m * g + M * g + std::abs(F);
+    EXPECT_NEAR(fb, -total, 1e-6 * total);
+  }
+}
+
+TEST(FixedSets, SubStepRuleCountsAMotionStartingWithinTheStep) {
+  {
+    GrainSystem<2> s;
+    s.set_friction(0, 0, 0.3);
+    s.gravity = Vec2::Zero();
+    const int disk = s.add_grain(Vec2(0, 0), r, rho, 0);
+    s.set_fixed_group(disk, 0);
+    const int grain = s.add_grain(Vec2(0, 2 * r + 1.5e-3), r, rho, 0);
+    const double V = 5.0, dt = 1e-3;
+    GrainSystem<2>::FixedMotion mo;
+    mo.velocity = Vec2(0, V);
+    mo.start = 0.5 * dt;
+    s.set_fixed_motion(0, mo);
+    for (int i = 0; i < 4; ++i) {
+      s.step(dt);
+      ASSERT_GT(s.bodies.x[grain].y() - s.bodies.x[disk].y(), 2 * r - 1e-6) << "step " << i;
+    }
+    EXPECT_NEAR(s.bodies.v[grain].y(), V, 1e-6 * V);
+    EXPECT_NEAR(s.bodies.x[disk].y(), V * 3.5 * dt, 1e-12);
+  }
+}
+
 TEST(FixedSets, BadMotionsAreRefused) {
   GrainSystem<2> s;
   const int b = s.add_grain(Vec2(0, 0), r, rho, 0);

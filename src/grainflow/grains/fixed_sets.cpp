@@ -113,6 +113,30 @@ typename GrainSystem<dim>::Vec GrainSystem<dim>::fixed_set_velocity(int group) c
 // the sub-step inside [start, end] (1 exactly when all of it is), so that the set moves by
 // velocity x (time inside the window); a driven set's free axes get v* = v + h (g + F/M).
 template <int dim>
+double GrainSystem<dim>::fixed_motion_speed(double dt) const {
+  if (fixed_motion_.empty()) return 0.0;
+  const double t = boundaries.time;
+  double s = 0.0;
+  for (std::size_t b = 0; b < bodies.size(); ++b) {
+    const int g = int(bodies.fixed[b]) - 1;
+    if (g < 0 || std::size_t(g) >= fixed_motion_.size() || !fixed_motion_set_[std::size_t(g)]) continue;
+    const FixedMotion& m = fixed_motion_[std::size_t(g)];
+    const bool moves = m.start < t + dt && m.end > t;  // the window overlaps the step
+    const int d = driven_of_body_.size() == bodies.size() ? driven_of_body_[b] : -1;
+    if (d < 0) {
+      if (moves) s = std::max(s, m.velocity.norm() + m.angular_velocity.norm() * bodies.extent[b]);
+      continue;
+    }
+    const DrivenSet& set = driven_sets_[std::size_t(d)];
+    Vec v = bodies.v[b];  // its free components; the imposed ones at their speed if it moves
+    for (int k = 0; k < dim; ++k)
+      v[k] = m.free[k] ? std::abs(v[k]) + dt * std::abs(set.inverse_mass * m.load[k]) : (moves ? std::abs(m.velocity[k]) : 0.0);
+    s = std::max(s, v.norm());
+  }
+  return s;
+}
+
+template <int dim>
 void GrainSystem<dim>::begin_fixed_motions(double h) {
   if (fixed_motion_.empty()) return;
   if (driven_of_body_.size() != bodies.size()) update_driven_sets();

@@ -480,6 +480,12 @@ class GrainSystem {
   double max_grain_speed(bool free_only = false) const;
   // The largest speed of a fixed body at the points of its contacts (grain_system.cpp).
   double fixed_contact_speed() const;
+  // The largest speed a fixed set with a motion (set_fixed_motion) can reach within the step [t, t + dt]
+  // (fixed_sets.cpp): a set whose window overlaps the step at its imposed speed, a driven set at its free
+  // speed plus dt |F/M| along its free axes; 0 when no motion is set. For the sub-step rule (step): the
+  // bodies' present speeds (max_grain_speed) miss a set that starts within the step and a driven set's
+  // acceleration by its load.
+  double fixed_motion_speed(double dt) const;
   // Largest speed of the boundary elements that can come within reach of a grain during a step dt
   // (see solver.cpp): a fast wall far from every grain does not set the sub-step.
   double reachable_boundary_speed(double dt, double grain_speed) const;

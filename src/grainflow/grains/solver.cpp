@@ -22,7 +22,8 @@
 //   on a plain, checked sweep. Open
 //   contacts that provably stay open are not updated (exact; see solve_contacts); worklist sweeps (the default)
 //   (contact.worklist) update only the contacts that may have moved, and end on a full, checked sweep.
-// Outer step dt: n = max(n_min, ceil(8 v_max dt / r_min)) sub-steps, v_max = max |v| + |w| extent +
+// Outer step dt: n = max(n_min, ceil(8 v_max dt / r_min)) sub-steps, v_max = max |v| + |w| extent
+// (the fixed sets' with a motion at the speed they can reach within the step: fixed_motion_speed) +
 // |g| dt, plus the speed of the walls that can reach a grain within dt (reachable_boundary_speed).
 // A sub-step that does not converge is redone from its saved state as two half sub-steps (recursively, up to max_halvings), counted in the report and logged.
 // Halving only helps the solve: overlaps past the allowed one are corrected over the unhalved sub-step
@@ -203,7 +204,7 @@ StepReport GrainSystem<dim>::step(double dt) {
 
   int n = parameters.min_substeps;
   if (!particles.radius.empty()) {
-    const double v_grains = max_grain_speed() + gravity.norm() * dt;
+    const double v_grains = std::max(max_grain_speed(), fixed_motion_speed(dt)) + gravity.norm() * dt;
     const double v_max = v_grains + reachable_boundary_speed(dt, v_grains);
     n = std::max(n, static_cast<int>(std::ceil(parameters.substep_factor * v_max * dt / min_radius())));
   }
