@@ -183,8 +183,8 @@ TEST(ShearCellExample, PlaneShearBetweenRoughPlatesFollowsTheChutesMuOfI) {
 //    window equals M (v(t1) - v(t0)) + P L (t1 - t0), to 1e-9 of P L (t1 - t0) (round-off of the sums);
 //  - its mean P_top (= P + M dv / (L T)) within 1% of P, the plates' y-balance as above;
 //  - mu and phi_bulk on the chute's mu(I), phi(I), with the bounds of the constant-volume test above
-//    (the same window; the full 10 s run at imposed pressure, V = 1 m/s, gives mu 0.0029 and phi
-//    0.0014 above the line, README);
+//    (the same window; the full 10 s run at imposed pressure, V = 1 m/s, gives mu 0.0021 and phi
+//    0.0013 above the line, README);
 //  - the gap: the same pressure as the 0.75 fill, so the same mean gap, 20.98 d (README), within 2% (the
 //    bound on phi_bulk, 0.01 of 0.76, over a window whose gap fluctuates by 0.1 d rms).
 // Fails (checked, README "The test"): the load doubled in the case (P = 274 Pa: the momentum balance at
