@@ -22,7 +22,8 @@
 //   on a plain, checked sweep. Open
 //   contacts that provably stay open are not updated (exact; see solve_contacts); worklist sweeps (the default)
 //   (contact.worklist) update only the contacts that may have moved, and end on a full, checked sweep.
-// Outer step dt: n = max(n_min, ceil(8 v_max dt / r_min)) sub-steps, v_max = max |v| + |w| extent +
+// Outer step dt: n = max(n_min, ceil(8 v_max dt / r_min)) sub-steps, v_max = max |v| + |w| extent
+// (the fixed sets' with a motion at the speed they can reach within the step: fixed_motion_speed) +
 // |g| dt, plus the speed of the walls that can reach a grain within dt (reachable_boundary_speed).
 // A sub-step that does not converge is redone from its saved state as two half sub-steps (recursively, up to max_halvings), counted in the report and logged.
 // Halving only helps the solve: overlaps past the allowed one are corrected over the unhalved sub-step
@@ -186,6 +187,13 @@ StepReport GrainSystem<dim>::step(double dt) {
                 "grains solver parameters (contact.worklist)",
                 "0 turns the worklist sweeps off (every sweep full); 0.25-0.5 is where they pay");
   if (periodic_.any()) check_wall_motions(periodic_);  // a motion set after the box (grain_system.cpp)
+  if (!fixed_motion_.empty() && driven_of_body_.size() != bodies.size()) update_driven_sets();
+  if (!driven_sets_.empty() && (parameters.anderson_depth > 0 || parameters.network_solver ||
+                                parameters.network_correction || any_rolling_friction()))
+    throw Error("a fixed set with free axes is solved by the NLGS sweeps only, without rolling resistance",
+                "grains solver parameters (fixed set " + std::to_string(driven_sets_[0].group) + ")",
+                "use contact.solver = \"gauss-seidel\" without Anderson mixing and no rolling friction, or impose "
+                "the set's velocity on every axis");
   StepReport report;
   const int nt = boundaries.n_tags();
   boundary_impulse_.assign(nt, Vec::Zero());
@@ -196,7 +204,7 @@ StepReport GrainSystem<dim>::step(double dt) {
 
   int n = parameters.min_substeps;
   if (!particles.radius.empty()) {
-    const double v_grains = max_grain_speed() + gravity.norm() * dt;
+    const double v_grains = std::max(max_grain_speed(), fixed_motion_speed(dt)) + gravity.norm() * dt;
     const double v_max = v_grains + reachable_boundary_speed(dt, v_grains);
     n = std::max(n, static_cast<int>(std::ceil(parameters.substep_factor * v_max * dt / min_radius())));
   }
@@ -283,6 +291,7 @@ bool GrainSystem<dim>::substep(double h, StepReport& report, double& residual) {
   const double rest_threshold = parameters.rest_speed * tol / nominal_h_;
   const double grain_speed = max_grain_speed(true);  // fixed bodies count as walls do, below
   compute_free_velocity(h);
+  begin_fixed_motions(h);  // fixed sets' motions and free velocities (fixed_sets.cpp)
   detect_contacts(alert_distance());
   at_rest_ = grain_speed < rest_threshold;
   if (at_rest_) {
@@ -299,7 +308,9 @@ bool GrainSystem<dim>::substep(double h, StepReport& report, double& residual) {
     if (at_rest_) at_rest_ = fixed_contact_speed() < rest_threshold;
   }
   setup_contacts(h, tol);
+  setup_driven_contacts();  // fixed sets with free axes (fixed_sets.cpp)
   const int it = solve_contacts(h, tol, report, residual);
+  finish_driven_sets();
   return it <= parameters.max_iterations;
 }
 
@@ -637,7 +648,11 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
   constexpr double many_updates = 3.0;  // per contact
   const bool order_from_first =
       last_solve_sweeps_ >= long_solve && last_solve_updates_ >= many_updates * last_solve_contacts_;
-  const bool may_order = dim == 3 && skip_open && paired_updates && GRAINFLOW_PAIRED_UPDATES;
+  // Fixed sets with free axes (fixed_sets.cpp): the set's body moves along its free axes only (its
+  // velocity change masked), and its contacts are updated one at a time
+  const bool masked = !driven_sets_.empty();
+  const Vec* const free_axes = driven_mask_.data();
+  const bool may_order = dim == 3 && skip_open && paired_updates && GRAINFLOW_PAIRED_UPDATES && !masked;
   bool ordered = false;
   int* order = nullptr;
   auto build_order = [&] {
@@ -785,13 +800,15 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
     const Vec dpw = product(fr, dp);
     if (skipping) {
       const double wake = stays_open ? drift_bound() + 0.5 * predicted_gap * inv_h : always;
-      const Vec dva = im[a] * dpw;
+      Vec dva = im[a] * dpw;
+      if (masked) dva = dva.cwiseProduct(free_axes[a]);
       const Spin dwa = inertia_product(a, D::cross_to_spin(ra, dpw));
       v[a] += dva;
       omega[a] += dwa;
       drift[a] += l1(dva) + l1(dwa) * lever[a];
       if (b >= 0) {
-        const Vec dvb = im[b] * dpw;
+        Vec dvb = im[b] * dpw;
+        if (masked) dvb = dvb.cwiseProduct(free_axes[b]);
         const Spin dwb = inertia_product(b, D::cross_to_spin(k.rb, dpw));
         v[b] -= dvb;
         omega[b] -= dwb;
@@ -814,10 +831,15 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
       if (rc) apply_couple();
       return;
     }
-    v[a] += im[a] * dpw;
+    if (masked) {
+      v[a] += Vec(im[a] * dpw).cwiseProduct(free_axes[a]);
+      if (b >= 0) v[b] -= Vec(im[b] * dpw).cwiseProduct(free_axes[b]);
+    } else {
+      v[a] += im[a] * dpw;
+      if (b >= 0) v[b] -= im[b] * dpw;
+    }
     omega[a] += inertia_product(a, D::cross_to_spin(ra, dpw));
     if (b >= 0) {
-      v[b] -= im[b] * dpw;
       omega[b] -= inertia_product(b, D::cross_to_spin(k.rb, dpw));
     }
     if (rc) apply_couple();
