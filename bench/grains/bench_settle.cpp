@@ -18,6 +18,7 @@
 // GRAINFLOW_CORRECTION=1 turns on the whole-network correction (SolverParameters::network_correction),
 // GRAINFLOW_CORRECTION_DELAY=k, GRAINFLOW_CORRECTION_PERIOD=k and GRAINFLOW_CORRECTION_ITERATIONS=m set
 // correction_delay / correction_period / correction_iterations;
+// GRAINFLOW_EXTRAPOLATION=c sets SolverParameters::warm_start_extrapolation (the extrapolated warm start);
 // GRAINFLOW_TOLERANCE=x sets the absolute tolerance [m] (default 1e-6);
 // GRAINFLOW_ALLOWED_OVERLAP=s, GRAINFLOW_REST_TOLERANCE=e and GRAINFLOW_REST_SPEED=c set SolverParameters::
 // allowed_overlap, rest_tolerance and rest_speed (resting contacts: overlaps below s tol left as they are,
@@ -78,6 +79,7 @@ int run(int n, double t_end, double dt) {
   if (const char* d = std::getenv("GRAINFLOW_CORRECTION_DELAY")) s.parameters.correction_delay = std::atoi(d);
   if (const char* d = std::getenv("GRAINFLOW_CORRECTION_PERIOD")) s.parameters.correction_period = std::atoi(d);
   if (const char* m = std::getenv("GRAINFLOW_CORRECTION_ITERATIONS")) s.parameters.correction_iterations = std::atoi(m);
+  if (const char* c = std::getenv("GRAINFLOW_EXTRAPOLATION")) s.parameters.warm_start_extrapolation = std::atof(c);
   if (const char* t = std::getenv("GRAINFLOW_TOLERANCE")) s.parameters.tolerance_absolute = std::atof(t);
   if (const char* o = std::getenv("GRAINFLOW_ALLOWED_OVERLAP")) s.parameters.allowed_overlap = std::atof(o);
   if (const char* t = std::getenv("GRAINFLOW_REST_TOLERANCE")) s.parameters.rest_tolerance = std::atof(t);

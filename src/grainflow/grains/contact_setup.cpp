@@ -291,6 +291,11 @@ void GrainSystem<dim>::setup_contacts(double h, double tolerance) {
   rolling_active_ = any_rolling_friction();
   const bool rolling = rolling_active_;
   const bool cached_moments = rolling && cache_moment_.size() == n_cached;
+  // The extrapolated warm start (SolverParameters::warm_start_extrapolation): F* = F_n + s (F_n - F_{n-1})
+  // for the contacts in both caches, s = c r, r the ratio of the midpoints' distances (h_n + h) / (h_{n-1} + h_n).
+  const std::size_t n_older = older_key_.size();
+  const bool extrapolate = parameters.warm_start_extrapolation > 0.0 && n_older > 0 && older_h_ > 0.0 && cache_h_ > 0.0;
+  const double extrapolation = extrapolate ? parameters.warm_start_extrapolation * (cache_h_ + h) / (older_h_ + cache_h_) : 0.0;
   if (rolling) {
     roll_.resize(static_cast<std::size_t>(nc));
     contacts_.rolling_impulse.assign(static_cast<std::size_t>(nc), CS::TangentVec::Zero());
@@ -498,6 +503,7 @@ void GrainSystem<dim>::setup_contacts(double h, double tolerance) {
     // Both key lists are sorted: each thread finds its first contact's cached reaction by bisection
     // and then walks forward (most contacts persist, so the walk is a step or two per contact).
     std::size_t cached = n_cached;  // first cached key >= the contact's (n_cached: none found yet)
+    std::size_t older = n_older;    // the same in the older cache (the extrapolated warm start)
     // contacts in pairs (2k, 2k + 1), for the two-lane Delassus blocks
 #pragma omp for schedule(static)
     for (long k = 0; k < (nc + 1) / 2; ++k) {
@@ -543,11 +549,25 @@ void GrainSystem<dim>::setup_contacts(double h, double tolerance) {
         }
         while (cached < n_cached && cache_key_[cached] < key) ++cached;
         const bool warm = cached < n_cached && cache_key_[cached] == key;
+        Vec predicted = Vec::Zero();  // the extrapolated reaction, where there is one
+        bool extrapolated = false;
+        if (warm && extrapolate) {
+          if (older == n_older || (older > 0 && older_key_[older - 1] >= key)) {
+            const auto first = std::lower_bound(older_key_.begin(), older_key_.end(), key);
+            older = static_cast<std::size_t>(first - older_key_.begin());
+          }
+          while (older < n_older && older_key_[older] < key) ++older;
+          if (older < n_older && older_key_[older] == key) {
+            const Vec& now = cache_force_[cached];
+            predicted = now + extrapolation * (now - older_force_[older]);
+            extrapolated = true;
+          }
+        }
         if (warm) {
           if constexpr (dim == 3) {
             // the same operations as the Eigen expressions below (f^T x summed left to right, the
             // norm as sqrt(x1 x1 + x2 x2)), on scalars (the same failed forwarding as above)
-            const Vec3& force = cache_force_[cached];
+            const Vec3& force = extrapolated ? predicted : cache_force_[cached];
             const double x0 = h * force[0], x1 = h * force[1], x2 = h * force[2];
             const double p0 = std::max((f(0, 0) * x0 + f(1, 0) * x1) + f(2, 0) * x2, 0.0);
             double p1 = (f(0, 1) * x0 + f(1, 1) * x1) + f(2, 1) * x2;
@@ -562,7 +582,7 @@ void GrainSystem<dim>::setup_contacts(double h, double tolerance) {
             p[1] = p1;
             p[2] = p2;
           } else {
-            p = f.transpose() * (h * cache_force_[cached]);
+            p = f.transpose() * (h * (extrapolated ? predicted : cache_force_[cached]));
             p[0] = std::max(p[0], 0.0);
             typename CS::TangentVec pt = p.template tail<dim - 1>();
             const double limit = mu * p[0], norm = pt.norm();

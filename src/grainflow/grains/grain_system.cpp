@@ -50,8 +50,11 @@ constexpr std::uint64_t checkpoint_magic = 0x67666C6F67726E31ULL;  // "gflogrn1"
 // whole-network correction on (SolverParameters::network_correction, bit 1 of the network byte): one
 // without it writes version 9, byte for byte as before, and an older build refuses a checkpoint of the
 // correction instead of reading its byte as the network solver's switch (a 9 with bit 1 is read with the
-// defaults)
-constexpr std::uint32_t checkpoint_version = 10;
+// defaults); 11: + warm_start_extrapolation (after the correction's three, which version 11 always has) and,
+// after the cache, the older cache and the two cached sub-steps' lengths (the extrapolated warm start),
+// written only by a system with warm_start_extrapolation > 0: one without it writes 9 or 10 as before
+constexpr std::uint32_t checkpoint_version = 11;
+constexpr std::uint32_t checkpoint_version_with_correction = 10;
 constexpr std::uint32_t checkpoint_version_without_correction = 9;
 
 }  // namespace
@@ -373,14 +376,16 @@ void write_parameters(std::ostream& out, const SolverParameters& p) {
   write(out, p.rest_tolerance);
   write(out, p.rest_speed);
   write(out, p.worklist);
-  if (p.network_correction) {  // version 10 (written_version)
+  if (p.network_correction || p.warm_start_extrapolation > 0.0) {  // version 10 or 11 (written_version)
     write(out, p.correction_delay);
     write(out, p.correction_period);
     write(out, p.correction_iterations);
   }
+  if (p.warm_start_extrapolation > 0.0) write(out, p.warm_start_extrapolation);  // version 11
 }
 std::uint32_t written_version(const SolverParameters& p) {
-  return p.network_correction ? checkpoint_version : checkpoint_version_without_correction;
+  if (p.warm_start_extrapolation > 0.0) return checkpoint_version;
+  return p.network_correction ? checkpoint_version_with_correction : checkpoint_version_without_correction;
 }
 void read_parameters(std::istream& in, SolverParameters& p, std::uint32_t version) {
   using binary::read;
@@ -422,6 +427,8 @@ void read_parameters(std::istream& in, SolverParameters& p, std::uint32_t versio
     read(in, p.correction_period);
     read(in, p.correction_iterations);
   }
+  p.warm_start_extrapolation = 0.0;
+  if (version >= 11) read(in, p.warm_start_extrapolation);
   p.strict_residual = strict != 0;
   p.symmetric_sweeps = symmetric != 0;
 }
@@ -470,6 +477,12 @@ void GrainSystem<dim>::write_state(std::ostream& out, bool snapshot) const {
   write_vector(out, cache_force_);
   write_vector(out, cache_moment_);
   write(out, last_h_);
+  if (parameters.warm_start_extrapolation > 0.0) {  // version 11: the extrapolated warm start's history
+    write_vector(out, older_key_);
+    write_vector(out, older_force_);
+    write(out, cache_h_);
+    write(out, older_h_);
+  }
   write(out, checkpoint_magic);
   if (!out) throw Error("could not write the grains checkpoint", "grains checkpoint", "check disk space");
 }
@@ -511,12 +524,21 @@ void GrainSystem<dim>::read_state(std::istream& in, bool snapshot) {
   else
     cache_moment_.clear();
   read(in, last_h_);
+  older_key_.clear();
+  older_force_.clear();
+  cache_h_ = older_h_ = 0.0;  // before version 11: no history (the next sub-step starts one)
+  if (version >= 11) {
+    read_vector(in, older_key_);
+    read_vector(in, older_force_);
+    read(in, cache_h_);
+    read(in, older_h_);
+  }
   read(in, magic);
   if (magic != checkpoint_magic || friction_.size() != static_cast<std::size_t>(n_mat) * n_mat ||
       rolling_friction_.size() != friction_.size() ||
       (!cache_moment_.empty() && cache_moment_.size() != cache_key_.size()) ||
       bodies.v.size() != bodies.x.size() || particles.radius.size() != particles.body.size() ||
-      cache_force_.size() != cache_key_.size())
+      cache_force_.size() != cache_key_.size() || older_force_.size() != older_key_.size())
     throw Error("checkpoint is inconsistent", "grains checkpoint", "the file is corrupt; use the previous one");
 }
 

@@ -173,6 +173,13 @@ struct SolverParameters {
   int correction_delay = 10;
   int correction_period = 10;
   int correction_iterations = 30;
+  // Extrapolated warm start (setup_contacts; case key contact.warm_start_extrapolation): a contact
+  // present in the last two accepted sub-steps starts from the reaction F* = F_n + c r (F_n - F_{n-1})
+  // (world frame, P/h) instead of F_n, with r = (h_n + h) / (h_{n-1} + h_n) the ratio of the distances
+  // between the sub-steps' midpoints, projected on the cone; other contacts start from F_n as before.
+  // c = this factor, in [0, 1]; 0 (default): the last reaction, bit for bit as without it. Changes the
+  // iterates: in checkpoints with the older reactions (version 11, written only with c > 0).
+  double warm_start_extrapolation = 0.0;
   int max_iterations = 10000;        // NLGS sweeps per sub-step before declaring non-convergence
   int min_substeps = 1;              // n_min in n = max(n_min, ceil(8 v_max dt / r_min))
   double substep_factor = 8.0;       // the 8 in that rule
@@ -395,7 +402,7 @@ class GrainSystem {
   void setup_contacts(double h, double tolerance);
   int solve_contacts(double h, double tolerance, StepReport& report, double& residual);
   void integrate_positions(double h);
-  void store_warm_start(double h);
+  void store_warm_start(double h, bool accepted = true);
   void accumulate_boundary_impulses(double h);
   // After a step (periodic box): every body's centre into [lo, hi) along the periodic axes.
   void wrap_positions();
@@ -440,6 +447,12 @@ class GrainSystem {
   // Their rolling torque impulses M/h (world frame), when the last sub-step had rolling resistance at
   // some pair (rolling_active_); empty otherwise.
   std::vector<Spin> cache_moment_;
+  // The sub-step before's cache (keys, reactions P/h) and the lengths of the two sub-steps that wrote
+  // them, for the extrapolated warm start (SolverParameters::warm_start_extrapolation > 0 only; empty
+  // otherwise). cache_h_: the length of the sub-step of cache_force_, older_h_: of older_force_.
+  std::vector<std::uint64_t> older_key_;
+  std::vector<Vec> older_force_;
+  double cache_h_ = 0.0, older_h_ = 0.0;
 
   // Workspace (rebuilt every sub-step; kept to avoid reallocations).
   mutable ContactSet<dim> contacts_;

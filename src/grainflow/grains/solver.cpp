@@ -185,6 +185,11 @@ StepReport GrainSystem<dim>::step(double dt) {
     throw Error("worklist threshold " + std::to_string(parameters.worklist) + " of the tolerance is outside [0, 1)",
                 "grains solver parameters (contact.worklist)",
                 "0 turns the worklist sweeps off (every sweep full); 0.25-0.5 is where they pay");
+  if (!(parameters.warm_start_extrapolation >= 0.0 && parameters.warm_start_extrapolation <= 1.0))
+    throw Error("warm-start extrapolation " + std::to_string(parameters.warm_start_extrapolation) +
+                    " is outside [0, 1]",
+                "grains solver parameters (contact.warm_start_extrapolation)",
+                "0 starts each solve from the last reactions (the default); 1 extrapolates them linearly");
   if (periodic_.any()) check_wall_motions(periodic_);  // a motion set after the box (grain_system.cpp)
   StepReport report;
   const int nt = boundaries.n_tags();
@@ -233,7 +238,7 @@ StepReport GrainSystem<dim>::step(double dt) {
     // Keep the rejected attempt's reactions as the warm start of the first half: its sweeps got the
     // impulses most of the way (a deep resting column converges slowly, not wrongly), and the state
     // is the same one, so the retry restarts from them instead of from the older cache.
-    store_warm_start(hh);
+    store_warm_start(hh, false);
     ++report.n_halvings;
     std::ostringstream m;
     m << "grains: contact solver did not converge in " << parameters.max_iterations << " iterations at t = "
@@ -1243,8 +1248,27 @@ void GrainSystem<dim>::integrate_positions(double h) {
 }
 
 template <int dim>
-void GrainSystem<dim>::store_warm_start(double h) {
+void GrainSystem<dim>::store_warm_start(double h, bool accepted) {
   const std::size_t nc = contacts_.size();
+  if (parameters.warm_start_extrapolation > 0.0) {
+    // the extrapolated warm start's history (setup_contacts): an accepted sub-step's cache becomes the
+    // older one, unless it was a rejected attempt's (cache_h_ = 0), whose reactions are those of a
+    // sub-step that was redone: then and after a rejection there is no older cache to extrapolate from
+    if (accepted && cache_h_ > 0.0) {
+      older_key_.swap(cache_key_);
+      older_force_.swap(cache_force_);
+      older_h_ = cache_h_;
+    } else {
+      older_key_.clear();
+      older_force_.clear();
+      older_h_ = 0.0;
+    }
+    cache_h_ = accepted ? h : 0.0;
+  } else {
+    older_key_.clear();
+    older_force_.clear();
+    cache_h_ = older_h_ = 0.0;
+  }
   cache_key_.assign(contacts_.key.begin(), contacts_.key.end());
   cache_force_.resize(nc);
   std::fill(particles.n_contacts.begin(), particles.n_contacts.end(), 0);

@@ -281,6 +281,7 @@ grains::SolverParameters solver_parameters(const ContactCase& contact) {
   p.rest_tolerance = contact.rest_tolerance;
   p.relaxation = contact.relaxation;
   p.worklist = contact.worklist;
+  p.warm_start_extrapolation = contact.warm_start_extrapolation;
   p.anderson_depth = contact.anderson_depth;
   p.anderson_delay = contact.anderson_delay;
   return p;

@@ -100,6 +100,13 @@ void ContactCase::describe(config::Visitor& v) {
                   "takes 1.15-1.31 times less CPU on the settling benchmark with relaxation 1.5, none with plain sweeps "
                   "(docs/performance.md)",
            .min = 0, .max = 1, .max_exclusive = true});
+  v.value("warm_start_extrapolation", warm_start_extrapolation,
+          {.doc = "extrapolated warm start: a contact present in the last two sub-steps starts its solve from its "
+                  "last reaction plus this factor times the reaction's change over the sub-step before (scaled by "
+                  "the sub-steps' lengths), projected on the cone, instead of from its last reaction; 0 = off (the "
+                  "default). Fewer sweeps under a smoothly changing load; more on the settling benchmark, whose "
+                  "reactions change irregularly from sub-step to sub-step (docs/performance.md, session 15)",
+           .min = 0, .max = 1});
   v.value("anderson_depth", anderson_depth,
           {.doc = "Anderson mixing of the Gauss-Seidel sweeps (Walker & Ni 2011): after anderson_delay plain sweeps, "
                   "every second sweep's output is replaced by the combination of the last anderson_depth + 1 outputs "

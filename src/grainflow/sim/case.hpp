@@ -48,6 +48,7 @@ struct ContactCase {
   double rest_tolerance = 0.1;   // SolverParameters::rest_tolerance, relative to the tolerance [-]
   double relaxation = 1.5;      // SolverParameters::relaxation: over-relaxation of the normal updates [-]
   double worklist = 0.5;        // SolverParameters::worklist: worklist sweeps' threshold, of the tolerance; 0 = off [-]
+  double warm_start_extrapolation = 0.0;  // SolverParameters::warm_start_extrapolation; 0 = off [-]
   int anderson_depth = 0;       // SolverParameters::anderson_depth: Anderson mixing of the sweeps; 0 = off
   int anderson_delay = 10;      // SolverParameters::anderson_delay: plain sweeps before the first mix
   void describe(config::Visitor& v);
