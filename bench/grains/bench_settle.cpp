@@ -86,7 +86,7 @@ int run(int n, double t_end, double dt) {
   if (const char* v = std::getenv("GRAINFLOW_REST_SPEED")) s.parameters.rest_speed = std::atof(v);
   const auto t0 = std::chrono::steady_clock::now();
   long iterations = 0, updates = 0, substeps = 0, halvings = 0, network = 0, partial = 0, corrections = 0,
-       correction_iterations = 0;
+       correction_iterations = 0, paired_updates = 0, kept = 0, patched = 0;
   StepReport rep;
   const bool trace = std::getenv("GRAINFLOW_TRACE") != nullptr;  // per-step statistics on stderr
   const int n_steps = static_cast<int>(std::lround(t_end / dt));
@@ -98,6 +98,9 @@ int run(int n, double t_end, double dt) {
     halvings += rep.n_halvings;
     network += rep.n_network_iterations;
     partial += rep.n_partial_sweeps;
+    paired_updates += rep.n_paired_updates;
+    kept += rep.n_orders_kept;
+    patched += rep.n_orders_patched;
     corrections += rep.n_corrections;
     correction_iterations += rep.n_correction_iterations;
     if (trace)
@@ -139,6 +142,8 @@ int run(int n, double t_end, double dt) {
     std::printf("network correction: %ld corrections, %ld CG iterations (delay %d, period %d, at most %d each)\n",
                 corrections, correction_iterations, s.parameters.correction_delay, s.parameters.correction_period,
                 s.parameters.correction_iterations);
+  std::printf("paired updates: %ld of the %.3g contact updates; pairs' order kept in %ld solves, patched in %ld\n",
+              2 * paired_updates, static_cast<double>(updates), kept, patched);
   std::printf("detection: %ld Verlet list builds for %ld sub-steps (skin %.3g r_min)\n", s.n_neighbour_builds(),
               substeps + halvings, s.parameters.verlet_skin_relative);
   return 0;

@@ -247,3 +247,53 @@ TEST(PairedUpdates, RestartWithTheOrderCountersResetIsBitForBit) {
               std::memcmp(a.omega[i].data(), b.omega[i].data(), sizeof(Vec)) != 0;
   EXPECT_EQ(differ, 0) << "bodies whose state differs, of " << a.size();
 }
+
+// After short solves the pairs' order is kept across sub-steps where the contacts' bodies are the last
+// solve's, and patched where a few came or went (solve_contacts, session 15): a settling pile's late,
+// short solves (fewer than 10 sweeps per sub-step on average), paired against one contact at a time,
+// must end bit for bit the same, with the order kept and patched in some of them and most updates
+// paired (before, a short solve was never ordered: a few per cent paired). Checked by mutation: each
+// new contact inserted at the start of the patched order (the bodies' sequences broken) made the
+// states differ; the kept order never used (order_kept false) left 34 % of the updates paired.
+TEST(PairedUpdates, KeptAndPatchedOrderOfShortSolvesIsBitForBit) {
+  using Vec = Eigen::Vector3d;
+  GrainSystem<3> runs[2];
+  StepReport total[2];
+  for (int k = 0; k < 2; ++k) {
+    GrainSystem<3>& s = runs[k];
+    const double r = 1e-3;
+    s.gravity = Vec(0, 0, -9.81);
+    s.set_friction(0, 0, 0.3);
+    s.parameters.tolerance_absolute = 1e-6;
+    s.paired_updates = k == 0;
+    const double side = 9 * 2.2 * r + 2 * r;
+    const Vec hi(side, side, 2 * side);
+    s.boundaries.add_box(Vec::Zero(), hi, s.boundaries.add_tag("box"));
+    fill_lattice(s, Vec::Zero(), hi, RadiusDistribution::constant(r), 2500, 0, 1, 700, 0.1, 0.1);
+    for (int step = 0; step < 160; ++step) {
+      const StepReport rep = s.step(1e-3);
+      ASSERT_TRUE(rep.converged);
+      if (step < 100) continue;
+      total[k].n_substeps += rep.n_substeps;
+      total[k].n_iterations += rep.n_iterations;
+      total[k].n_contact_updates += rep.n_contact_updates;
+      total[k].n_paired_updates += rep.n_paired_updates;
+      total[k].n_orders_kept += rep.n_orders_kept;
+      total[k].n_orders_patched += rep.n_orders_patched;
+    }
+  }
+  std::printf("steps 100-159: %d sub-steps, %ld sweeps, %ld updates, %ld of them paired; order kept %ld, patched %ld\n",
+              total[0].n_substeps, total[0].n_iterations, total[0].n_contact_updates, 2 * total[0].n_paired_updates,
+              total[0].n_orders_kept, total[0].n_orders_patched);
+  EXPECT_LT(total[0].n_iterations, 10L * total[0].n_substeps);
+  EXPECT_GT(total[0].n_orders_kept, 0);
+  EXPECT_GT(total[0].n_orders_patched, 0);
+  EXPECT_GT(2 * total[0].n_paired_updates, total[0].n_contact_updates / 2);
+  EXPECT_EQ(total[1].n_paired_updates, 0);
+  EXPECT_EQ(total[0].n_iterations, total[1].n_iterations);
+  EXPECT_EQ(total[0].n_contact_updates, total[1].n_contact_updates);
+  std::stringstream a, b;
+  runs[0].save(a);
+  runs[1].save(b);
+  EXPECT_TRUE(a.str() == b.str()) << "the end checkpoints differ";
+}

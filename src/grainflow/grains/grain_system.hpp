@@ -264,6 +264,8 @@ struct StepReport {
   long n_network_iterations = 0;  // passes of the whole-network accelerator (included in n_iterations)
   long n_partial_sweeps = 0;      // worklist sweeps that skipped settled contacts (included in n_iterations)
   long n_paired_updates = 0;      // pairs of contact updates done at once (3D; each pair counts 2 in n_contact_updates)
+  long n_orders_kept = 0;         // solves whose pairs' order was kept from the last one (3D; solve_contacts)
+  long n_orders_patched = 0;      // ... patched from it where a few contacts came or went
   long n_corrections = 0;            // whole-network corrections (SolverParameters::network_correction)
   long n_correction_iterations = 0;  // their CG iterations (each about two passes over the contacts; not in n_iterations)
   long n_anderson_mixes = 0;  // sweep outputs replaced by an Anderson combination (SolverParameters::anderson_depth)
@@ -517,6 +519,7 @@ class GrainSystem {
   // (solve_contacts, update_pair); work space, a function of the contacts
   std::vector<int> sweep_order_, sweep_stamp_, sweep_order_next_;
   std::vector<std::array<int, 2>> sweep_order_bodies_;
+  bool sweep_order_built_ = false;  // sweep_order_ is an order for sweep_order_bodies_ (solve_contacts)
   // when to build that order (speed only: the sweeps are the same in any order): the last solve's
   // sweeps, contact updates and contacts
   int last_solve_sweeps_ = 0;

@@ -643,6 +643,91 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
   const bool order_from_first =
       last_solve_sweeps_ >= long_solve && last_solve_updates_ >= many_updates * last_solve_contacts_;
   const bool may_order = dim == 3 && skip_open && paired_updates && GRAINFLOW_PAIRED_UPDATES;
+  auto same_bodies = [&] {
+    bool same = static_cast<int>(sweep_order_bodies_.size()) == nc;
+    for (int c = 0; same && c < nc; ++c)
+      same = sweep_order_bodies_[c][0] == head[c].a && sweep_order_bodies_[c][1] == head[c].b;
+    return same;
+  };
+  // After a short solve (a resting pile: 3-4 sweeps, too few to reach the tenth, so that its sweeps
+  // were never ordered) the order is kept across sub-steps where the contacts' bodies are those of the
+  // last solve, and patched where a few came or went (patch_order), and then used from the first
+  // sweep; where the contacts are the last solve's but no order was built, it is built at the first
+  // sweep (the contacts are likely to stay). A short solve whose contacts changed more (a mixer, the
+  // coupled lattice) keeps the rules above. The ported part of session 12's kept order (branch lanes,
+  // without its four lanes; docs/performance.md, session 15). sweep_order_bodies_: the bodies of the
+  // last short solve's contacts, or of the last build; sweep_order_built_: sweep_order_ is an order
+  // for them.
+  // The patch: the order of the contacts that stayed (a matching of the old and new contacts by
+  // their bodies that keeps their numbering's order, so that two that share a body are in the same
+  // order in both), each new contact inserted after every contact numbered before it that shares
+  // one of its bodies and before every one numbered after it that does. 0: more than max_changes
+  // came or went, or no order to patch; 1: a new contact has no such place; 2: patched.
+  auto patch_order = [&]() -> int {
+    constexpr int max_changes = 8;
+    const auto& old = sweep_order_bodies_;
+    const int no = static_cast<int>(old.size());
+    if (!sweep_order_built_ || static_cast<int>(sweep_order_.size()) != no || std::abs(no - nc) > max_changes)
+      return 0;
+    sweep_stamp_.assign(no, -1);
+    int* const map = sweep_stamp_.data();  // old contact -> new one (-1: gone)
+    int inserted[max_changes];
+    int n_inserted = 0, changes = 0, i = 0, j = 0;
+    while (i < no || j < nc) {
+      if (i < no && j < nc && old[i][0] == head[j].a && old[i][1] == head[j].b) {
+        map[i++] = j++;
+        continue;
+      }
+      if (++changes > max_changes) return 0;
+      bool j_is_new;
+      if (i >= no || j >= nc)
+        j_is_new = j < nc;
+      else if (old[i][0] != head[j].a)
+        j_is_new = head[j].a < old[i][0];
+      else {  // same body a: j is new if old contact i is further on among the new ones of body a
+        j_is_new = false;
+        for (int jj = j + 1; jj < nc && head[jj].a == head[j].a && !j_is_new; ++jj) j_is_new = head[jj].b == old[i][1];
+      }
+      if (j_is_new)
+        inserted[n_inserted++] = j++;
+      else
+        ++i;
+    }
+    std::vector<int>& out = sweep_order_next_;
+    out.clear();
+    for (int q = 0; q < no; ++q)
+      if (map[sweep_order_[q]] >= 0) out.push_back(map[sweep_order_[q]]);
+    for (int k = 0; k < n_inserted; ++k) {
+      const int c = inserted[k], a = head[c].a, b = head[c].b;
+      const int n_out = static_cast<int>(out.size());
+      int last_before = -1, first_after = n_out;
+      for (int q = 0; q < n_out; ++q) {
+        const SweepHead& hx = head[out[q]];
+        if (!(hx.a == a || hx.b == a || (b >= 0 && (hx.a == b || hx.b == b)))) continue;
+        if (out[q] < c)
+          last_before = q;
+        else if (first_after == n_out)
+          first_after = q;
+      }
+      if (last_before >= first_after) return 1;
+      out.insert(out.begin() + (last_before + 1), c);
+    }
+    sweep_order_.swap(out);
+    return 2;
+  };
+  bool order_kept = false;  // the order is valid for these contacts and used from the first sweep
+  if (may_order && last_solve_sweeps_ < long_solve) {
+    if (same_bodies()) {
+      order_kept = true;
+      report.n_orders_kept += sweep_order_built_;
+    } else {
+      order_kept = patch_order() == 2;
+      report.n_orders_patched += order_kept;
+      sweep_order_bodies_.resize(nc);
+      for (int c = 0; c < nc; ++c) sweep_order_bodies_[c] = {head[c].a, head[c].b};
+      sweep_order_built_ = order_kept;
+    }
+  }
   bool ordered = false;
   int* order = nullptr;
   auto build_order = [&] {
@@ -651,10 +736,8 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
     ordered = true;
     // The order is a function of the contacts' bodies in their numbering only: kept while they are
     // the same (a resting pile keeps its contacts for many sub-steps).
-    bool same_contacts = static_cast<int>(sweep_order_bodies_.size()) == nc;
-    for (int c = 0; same_contacts && c < nc; ++c)
-      same_contacts = sweep_order_bodies_[c][0] == head[c].a && sweep_order_bodies_[c][1] == head[c].b;
-    if (same_contacts) return;
+    if (sweep_order_built_ && same_bodies()) return;
+    sweep_order_built_ = true;
     sweep_order_bodies_.resize(nc);
     for (int c = 0; c < nc; ++c) sweep_order_bodies_[c] = {head[c].a, head[c].b};
     constexpr int window_size = 32;
@@ -1043,7 +1126,7 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
     // The budget's last sweep is a full one: what the solve reached is then read over every contact,
     // so a solve at rest that meets only the ordinary test can be accepted below instead of halved.
     const bool partial = worklist && !full_sweep && it < parameters.max_iterations;
-    if (may_order && !ordered && (order_from_first || (it >= long_solve && n_updates >= many_updates * nc)))
+    if (may_order && !ordered && (order_from_first || order_kept || (it >= long_solve && n_updates >= many_updates * nc)))
       build_order();
     report.n_partial_sweeps += partial;
     const long updates_before = n_updates;
