@@ -18,6 +18,7 @@
 // GRAINFLOW_CORRECTION=1 turns on the whole-network correction (SolverParameters::network_correction),
 // GRAINFLOW_CORRECTION_DELAY=k, GRAINFLOW_CORRECTION_PERIOD=k and GRAINFLOW_CORRECTION_ITERATIONS=m set
 // correction_delay / correction_period / correction_iterations;
+// GRAINFLOW_EXTRAPOLATION=c sets SolverParameters::warm_start_extrapolation (the extrapolated warm start);
 // GRAINFLOW_TOLERANCE=x sets the absolute tolerance [m] (default 1e-6);
 // GRAINFLOW_ALLOWED_OVERLAP=s, GRAINFLOW_REST_TOLERANCE=e and GRAINFLOW_REST_SPEED=c set SolverParameters::
 // allowed_overlap, rest_tolerance and rest_speed (resting contacts: overlaps below s tol left as they are,
@@ -78,13 +79,14 @@ int run(int n, double t_end, double dt) {
   if (const char* d = std::getenv("GRAINFLOW_CORRECTION_DELAY")) s.parameters.correction_delay = std::atoi(d);
   if (const char* d = std::getenv("GRAINFLOW_CORRECTION_PERIOD")) s.parameters.correction_period = std::atoi(d);
   if (const char* m = std::getenv("GRAINFLOW_CORRECTION_ITERATIONS")) s.parameters.correction_iterations = std::atoi(m);
+  if (const char* c = std::getenv("GRAINFLOW_EXTRAPOLATION")) s.parameters.warm_start_extrapolation = std::atof(c);
   if (const char* t = std::getenv("GRAINFLOW_TOLERANCE")) s.parameters.tolerance_absolute = std::atof(t);
   if (const char* o = std::getenv("GRAINFLOW_ALLOWED_OVERLAP")) s.parameters.allowed_overlap = std::atof(o);
   if (const char* t = std::getenv("GRAINFLOW_REST_TOLERANCE")) s.parameters.rest_tolerance = std::atof(t);
   if (const char* v = std::getenv("GRAINFLOW_REST_SPEED")) s.parameters.rest_speed = std::atof(v);
   const auto t0 = std::chrono::steady_clock::now();
   long iterations = 0, updates = 0, substeps = 0, halvings = 0, network = 0, partial = 0, corrections = 0,
-       correction_iterations = 0;
+       correction_iterations = 0, paired_updates = 0, kept = 0, patched = 0;
   StepReport rep;
   const bool trace = std::getenv("GRAINFLOW_TRACE") != nullptr;  // per-step statistics on stderr
   const int n_steps = static_cast<int>(std::lround(t_end / dt));
@@ -96,6 +98,9 @@ int run(int n, double t_end, double dt) {
     halvings += rep.n_halvings;
     network += rep.n_network_iterations;
     partial += rep.n_partial_sweeps;
+    paired_updates += rep.n_paired_updates;
+    kept += rep.n_orders_kept;
+    patched += rep.n_orders_patched;
     corrections += rep.n_corrections;
     correction_iterations += rep.n_correction_iterations;
     if (trace)
@@ -137,6 +142,8 @@ int run(int n, double t_end, double dt) {
     std::printf("network correction: %ld corrections, %ld CG iterations (delay %d, period %d, at most %d each)\n",
                 corrections, correction_iterations, s.parameters.correction_delay, s.parameters.correction_period,
                 s.parameters.correction_iterations);
+  std::printf("paired updates: %ld of the %.3g contact updates; pairs' order kept in %ld solves, patched in %ld\n",
+              2 * paired_updates, static_cast<double>(updates), kept, patched);
   std::printf("detection: %ld Verlet list builds for %ld sub-steps (skin %.3g r_min)\n", s.n_neighbour_builds(),
               substeps + halvings, s.parameters.verlet_skin_relative);
   return 0;

@@ -174,6 +174,13 @@ struct SolverParameters {
   int correction_delay = 10;
   int correction_period = 10;
   int correction_iterations = 30;
+  // Extrapolated warm start (setup_contacts; case key contact.warm_start_extrapolation): a contact
+  // present in the last two accepted sub-steps starts from the reaction F* = F_n + c r (F_n - F_{n-1})
+  // (world frame, P/h) instead of F_n, with r = (h_n + h) / (h_{n-1} + h_n) the ratio of the distances
+  // between the sub-steps' midpoints, projected on the cone; other contacts start from F_n as before.
+  // c = this factor, in [0, 1]; 0 (default): the last reaction, bit for bit as without it. Changes the
+  // iterates: in checkpoints with the older reactions (version 11, written only with c > 0).
+  double warm_start_extrapolation = 0.0;
   int max_iterations = 10000;        // NLGS sweeps per sub-step before declaring non-convergence
   int min_substeps = 1;              // n_min in n = max(n_min, ceil(8 v_max dt / r_min))
   double substep_factor = 8.0;       // the 8 in that rule
@@ -258,6 +265,8 @@ struct StepReport {
   long n_network_iterations = 0;  // passes of the whole-network accelerator (included in n_iterations)
   long n_partial_sweeps = 0;      // worklist sweeps that skipped settled contacts (included in n_iterations)
   long n_paired_updates = 0;      // pairs of contact updates done at once (3D; each pair counts 2 in n_contact_updates)
+  long n_orders_kept = 0;         // solves whose pairs' order was kept from the last one (3D; solve_contacts)
+  long n_orders_patched = 0;      // ... patched from it where a few contacts came or went
   long n_corrections = 0;            // whole-network corrections (SolverParameters::network_correction)
   long n_correction_iterations = 0;  // their CG iterations (each about two passes over the contacts; not in n_iterations)
   long n_anderson_mixes = 0;  // sweep outputs replaced by an Anderson combination (SolverParameters::anderson_depth)
@@ -431,7 +440,7 @@ class GrainSystem {
   void setup_contacts(double h, double tolerance);
   int solve_contacts(double h, double tolerance, StepReport& report, double& residual);
   void integrate_positions(double h);
-  void store_warm_start(double h);
+  void store_warm_start(double h, bool accepted = true);
   void accumulate_boundary_impulses(double h);
   // After a step (periodic box): every body's centre into [lo, hi) along the periodic axes.
   void wrap_positions();
@@ -506,6 +515,12 @@ class GrainSystem {
   // Their rolling torque impulses M/h (world frame), when the last sub-step had rolling resistance at
   // some pair (rolling_active_); empty otherwise.
   std::vector<Spin> cache_moment_;
+  // The sub-step before's cache (keys, reactions P/h) and the lengths of the two sub-steps that wrote
+  // them, for the extrapolated warm start (SolverParameters::warm_start_extrapolation > 0 only; empty
+  // otherwise). cache_h_: the length of the sub-step of cache_force_, older_h_: of older_force_.
+  std::vector<std::uint64_t> older_key_;
+  std::vector<Vec> older_force_;
+  double cache_h_ = 0.0, older_h_ = 0.0;
 
   // Workspace (rebuilt every sub-step; kept to avoid reallocations).
   mutable ContactSet<dim> contacts_;
@@ -570,6 +585,7 @@ class GrainSystem {
   // (solve_contacts, update_pair); work space, a function of the contacts
   std::vector<int> sweep_order_, sweep_stamp_, sweep_order_next_;
   std::vector<std::array<int, 2>> sweep_order_bodies_;
+  bool sweep_order_built_ = false;  // sweep_order_ is an order for sweep_order_bodies_ (solve_contacts)
   // when to build that order (speed only: the sweeps are the same in any order): the last solve's
   // sweeps, contact updates and contacts
   int last_solve_sweeps_ = 0;
