@@ -254,7 +254,10 @@ TEST(PairedUpdates, RestartWithTheOrderCountersResetIsBitForBit) {
 // must end bit for bit the same, with the order kept and patched in some of them and most updates
 // paired (before, a short solve was never ordered: a few per cent paired). Checked by mutation: each
 // new contact inserted at the start of the patched order (the bodies' sequences broken) made the
-// states differ; the kept order never used (order_kept false) left 34 % of the updates paired.
+// states differ; the kept order never used (order_kept false) left 34 % of the updates paired; each
+// new contact inserted ignoring its body b (found in review: 72 of 96 patches misordered, almost all
+// for new open contacts whose update changes nothing, so the end states stayed equal) fails
+// sweep_order_is_valid, checked after every step: the order itself, not only its outcome.
 TEST(PairedUpdates, KeptAndPatchedOrderOfShortSolvesIsBitForBit) {
   using Vec = Eigen::Vector3d;
   GrainSystem<3> runs[2];
@@ -273,6 +276,7 @@ TEST(PairedUpdates, KeptAndPatchedOrderOfShortSolvesIsBitForBit) {
     for (int step = 0; step < 160; ++step) {
       const StepReport rep = s.step(1e-3);
       ASSERT_TRUE(rep.converged);
+      ASSERT_TRUE(s.sweep_order_is_valid()) << "step " << step;
       if (step < 100) continue;
       total[k].n_substeps += rep.n_substeps;
       total[k].n_iterations += rep.n_iterations;

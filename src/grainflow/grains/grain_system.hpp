@@ -421,6 +421,10 @@ class GrainSystem {
   // Two independent contact updates at once in the 3D sweep (solve_contacts, update_pair): exact (the
   // same iterates bit for bit), so not a solver parameter and not saved; false only to test that.
   bool paired_updates = true;
+  // For tests: the pairs' order kept for the last solve (solve_contacts), if any, is a permutation of
+  // its contacts in which each body's contacts come in their numbering's order (what makes the ordered
+  // sweep the one-at-a-time sweep bit for bit). True when no order is kept.
+  bool sweep_order_is_valid() const;
   double time = 0.0;  // [s]
 
  private:

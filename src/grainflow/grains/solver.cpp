@@ -342,6 +342,25 @@ void GrainSystem<dim>::compute_free_velocity(double h) {
 }
 
 template <int dim>
+bool GrainSystem<dim>::sweep_order_is_valid() const {
+  if (!sweep_order_built_) return true;
+  const int nc = static_cast<int>(sweep_order_bodies_.size());
+  if (static_cast<int>(sweep_order_.size()) != nc) return false;
+  std::vector<char> seen(static_cast<std::size_t>(nc), 0);
+  std::vector<int> last(bodies.size(), -1);  // per body, the last of its contacts in the order
+  for (const int c : sweep_order_) {
+    if (c < 0 || c >= nc || seen[static_cast<std::size_t>(c)]) return false;
+    seen[static_cast<std::size_t>(c)] = 1;
+    for (const int b : sweep_order_bodies_[static_cast<std::size_t>(c)]) {
+      if (b < 0) continue;
+      if (static_cast<std::size_t>(b) >= last.size() || last[static_cast<std::size_t>(b)] > c) return false;
+      last[static_cast<std::size_t>(b)] = c;
+    }
+  }
+  return true;
+}
+
+template <int dim>
 int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& report, double& residual) {
   using CS = ContactSet<dim>;
   using Local = typename CS::Local;
