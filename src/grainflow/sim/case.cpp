@@ -19,6 +19,14 @@ std::string shortest(double x) {
   const auto r = std::to_chars(buf, buf + sizeof buf, x);
   return std::string(buf, r.ptr);
 }
+
+// motion_end later than motion_start, or 0 (never): the boundaries' and the fixed sets' motions
+void check_motion_window(config::Visitor& v, double motion_start, double motion_end) {
+  std::ostringstream times;
+  times << "= " << shortest(motion_end) << " s is not later than motion_start = " << shortest(motion_start) << " s";
+  v.check("motion_end", motion_end == 0 || motion_end > motion_start, times.str(),
+          "give a motion_end after motion_start, or 0 (or no motion_end) for a motion that never ends");
+}
 }  // namespace
 
 void TimeCase::describe(config::Visitor& v) {
@@ -179,10 +187,7 @@ void GrainSetCase::describe(config::Visitor& v) {
                                "sub-step that holds it, and rests where it got to from then on; later than "
                                "motion_start; 0 = never",
            .min = 0});
-  std::ostringstream times;
-  times << "= " << shortest(motion_end) << " s is not later than motion_start = " << shortest(motion_start) << " s";
-  v.check("motion_end", motion_end == 0 || motion_end > motion_start, times.str(),
-          "give a motion_end after motion_start, or 0 (or no motion_end) for a motion that never ends");
+  check_motion_window(v, motion_start, motion_end);
   v.value("free", free,
           {.doc = "fixed sets: the axes (\"x\", \"y\", \"z\") along which the set's velocity is not imposed: it "
                   "moves along them as ONE rigid body of mass `mass`, under gravity, `load` and its contacts, "
@@ -242,10 +247,7 @@ void BoundaryCase::describe(config::Visitor& v) {
                                "boundary moves up to it, within the sub-step that holds it, and rests where it got "
                                "to from then on; later than motion_start; 0 = never",
            .min = 0});
-  std::ostringstream times;
-  times << "= " << shortest(motion_end) << " s is not later than motion_start = " << shortest(motion_start) << " s";
-  v.check("motion_end", motion_end == 0 || motion_end > motion_start, times.str(),
-          "give a motion_end after motion_start, or 0 (or no motion_end) for a motion that never ends");
+  check_motion_window(v, motion_start, motion_end);
 }
 
 void CouplingCase::describe(config::Visitor& v) {
