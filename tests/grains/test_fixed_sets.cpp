@@ -333,6 +333,30 @@ TEST(FixedSets, SubStepRuleCountsAMotionStartingWithinTheStep) {
   }
 }
 
+// A body put in a driven group after its motion was set (the API in any order) is one of the set: it
+// moves with it and its mass counts in the set's (the default: the sum of its bodies'), so a set of
+// two disks under a load F, no gravity, accelerates at F / (2 m) (1e-12 relative), both bodies with the
+// same velocity bit for bit. (Found in review: the sets were found again only when the number of
+// bodies changed, so the late member stayed at rest and the set took F / m.)
+TEST(FixedSets, BodyJoiningADrivenSetAfterItsMotionMovesWithIt) {
+  GrainSystem<2> s;
+  s.gravity = Vec2::Zero();
+  const int first = s.add_grain(Vec2(0, 0), r, rho, 0);
+  const int late = s.add_grain(Vec2(4 * r, 0), r, rho, 0);
+  s.set_fixed_group(first, 1);
+  GrainSystem<2>::FixedMotion mo;
+  mo.free[1] = true;
+  const double F = 0.3;
+  mo.load = Vec2(0, F);
+  s.set_fixed_motion(1, mo);
+  s.set_fixed_group(late, 1);
+  const double m = s.mass(first), dt = 1e-3;
+  for (int i = 0; i < 10; ++i) s.step(dt);
+  EXPECT_NEAR(s.bodies.v[first].y(), F / (2 * m) * 10 * dt, 1e-12 * F / m * 10 * dt);
+  EXPECT_EQ(s.bodies.v[late].y(), s.bodies.v[first].y());
+  EXPECT_EQ(s.bodies.v[late].x(), 0.0);
+}
+
 TEST(FixedSets, BadMotionsAreRefused) {
   GrainSystem<2> s;
   const int b = s.add_grain(Vec2(0, 0), r, rho, 0);

@@ -200,6 +200,7 @@ void GrainSystem<dim>::set_fixed(int b, bool fixed) {
   if (b < 0 || b >= static_cast<int>(bodies.size()))
     throw Error("body " + std::to_string(b) + " does not exist", "set_fixed", "");
   bodies.fixed[b] = fixed ? 1 : 0;
+  driven_of_body_.clear();  // the driven sets are found again at the next step (update_driven_sets)
 }
 
 template <int dim>
@@ -210,6 +211,7 @@ void GrainSystem<dim>::set_fixed_group(int b, int group) {
     throw Error("fixed group " + std::to_string(group) + " is outside [0, 254]", "set_fixed_group",
                 "use at most 255 groups of fixed bodies");
   bodies.fixed[b] = static_cast<unsigned char>(group + 1);
+  driven_of_body_.clear();  // as set_fixed
 }
 
 template <int dim>

@@ -308,7 +308,8 @@ class GrainSystem {
   int n_fixed_groups() const;  // 1 + the largest group of a fixed body; 0 when none is fixed
 
   // The motion of a fixed group (docs/grains.md, "Fixed sets: motion times, free directions"), set
-  // with set_fixed_motion after its bodies are in the group; without one a fixed body keeps the v and
+  // with set_fixed_motion once the group has a body (bodies that join it later, by set_fixed_group, are
+  // part of it from the next step on); without one a fixed body keeps the v and
   // omega it has (as before). Not state: set from the case (a checkpoint holds the bodies' velocities
   // and positions, the set's free velocity among them; load() keeps the motions set).
   //  - velocity, angular_velocity: imposed on every body of the group (about its own centre), from
