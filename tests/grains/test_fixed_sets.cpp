@@ -274,7 +274,8 @@ TEST(FixedSets, FreeSphereWithALoadRestsOnAColumn3DTheSetFirst) { sphere_on_a_co
 // (GrainSystem::fixed_motion_speed), not only the bodies' present speeds: (i) a light plate (M = 1e-4
 // kg/m, a hundredth of a grain) under a load of 2 N/m, dropped from 1.5 mm above a grain on a fixed
 // disk, reaches 20 m/s within one 1 ms step (1 sub-step by the bodies' speeds alone: it passed
-// through the grain and the base, found in review); with the rule it lands on the grain and rests: the
+// through the grain and the base, found in review); with the rule it lands on the grain (overlaps within
+// the solver's tolerance, 1e-6 m, at every step) and rests: the
 // base then carries m g + M g + |F| to 1e-6 (the statics above); (ii) a fixed disk at rest that
 // starts moving up at 5 m/s half-way through a step, 1.5 mm below a free grain (no gravity): the grain
 // is struck and leaves at the disk's speed (perfectly inelastic, 1e-6 relative: the tolerance's
@@ -298,8 +299,8 @@ TEST(FixedSets, SubStepRuleCountsALoadedPlatesAcceleration) {
     const double dt = 1e-3;
     for (int i = 0; i < 100; ++i) {
       s.step(dt);
-      ASSERT_GT(s.bodies.x[plate].y() - s.bodies.x[grain].y(), 2 * r - 1e-5) << "step " << i;
-      ASSERT_GT(s.bodies.x[grain].y(), 2 * r - 1e-5) << "step " << i;
+      ASSERT_GT(s.bodies.x[plate].y() - s.bodies.x[grain].y(), 2 * r - 1e-6) << "step " << i;
+      ASSERT_GT(s.bodies.x[grain].y(), 2 * r - 1e-6) << "step " << i;
     }
     double fb = 0;
     for (int i = 0; i < 50; ++i) {

@@ -118,9 +118,9 @@ double GrainSystem<dim>::fixed_motion_speed(double dt) const {
   const double t = boundaries.time;
   double s = 0.0;
   for (std::size_t b = 0; b < bodies.size(); ++b) {
-    const int g = int(bodies.fixed[b]) - 1;
-    if (g < 0 || std::size_t(g) >= fixed_motion_.size() || !fixed_motion_set_[std::size_t(g)]) continue;
-    const FixedMotion& m = fixed_motion_[std::size_t(g)];
+    const FixedMotion* const motion = fixed_motion(int(bodies.fixed[b]) - 1);
+    if (!motion) continue;
+    const FixedMotion& m = *motion;
     const bool moves = m.start < t + dt && m.end > t;  // the window overlaps the step
     const int d = driven_of_body_.size() == bodies.size() ? driven_of_body_[b] : -1;
     if (d < 0) {
@@ -141,26 +141,24 @@ void GrainSystem<dim>::begin_fixed_motions(double h) {
   if (fixed_motion_.empty()) return;
   if (driven_of_body_.size() != bodies.size()) update_driven_sets();
   const double t = boundaries.time;
-  std::vector<double> fraction(fixed_motion_.size(), 0.0);
-  for (std::size_t g = 0; g < fixed_motion_.size(); ++g) {
-    const FixedMotion& m = fixed_motion_[g];
+  // the part of the sub-step [t, t + h] inside a motion's window (1 for a sub-step wholly inside it)
+  auto fraction_of = [&](const FixedMotion& m) {
     const double lo = std::max(m.start, t), hi = std::min(m.end, t + h);
-    fraction[g] = lo <= t && hi >= t + h ? 1.0 : std::max(0.0, hi - lo) / h;
-  }
+    return lo <= t && hi >= t + h ? 1.0 : std::max(0.0, hi - lo) / h;
+  };
   for (std::size_t b = 0; b < bodies.size(); ++b) {
-    const int g = int(bodies.fixed[b]) - 1;
-    if (g < 0 || std::size_t(g) >= fixed_motion_.size() || !fixed_motion_set_[std::size_t(g)] ||
-        driven_of_body_[b] >= 0)
-      continue;
-    const FixedMotion& m = fixed_motion_[std::size_t(g)];
-    bodies.v[b] = fraction[std::size_t(g)] * m.velocity;
-    bodies.omega[b] = fraction[std::size_t(g)] * m.angular_velocity;
+    const FixedMotion* const motion = fixed_motion(int(bodies.fixed[b]) - 1);
+    if (!motion || driven_of_body_[b] >= 0) continue;
+    const FixedMotion& m = *motion;
+    const double fraction = fraction_of(m);
+    bodies.v[b] = fraction * m.velocity;
+    bodies.omega[b] = fraction * m.angular_velocity;
   }
   for (const DrivenSet& d : driven_sets_) {
     const FixedMotion& m = fixed_motion_[std::size_t(d.group)];
     Vec v = bodies.v[std::size_t(d.members[0])];
     for (int k = 0; k < dim; ++k)
-      v[k] = m.free[k] ? v[k] + h * (gravity[k] + d.inverse_mass * m.load[k]) : fraction[std::size_t(d.group)] * m.velocity[k];
+      v[k] = m.free[k] ? v[k] + h * (gravity[k] + d.inverse_mass * m.load[k]) : fraction_of(m) * m.velocity[k];
     for (const int b : d.members) {
       bodies.v[std::size_t(b)] = v;
       bodies.omega[std::size_t(b)] = Spin::Zero();
