@@ -23,6 +23,8 @@
 // GRAINFLOW_ALLOWED_OVERLAP=s, GRAINFLOW_REST_TOLERANCE=e and GRAINFLOW_REST_SPEED=c set SolverParameters::
 // allowed_overlap, rest_tolerance and rest_speed (resting contacts: overlaps below s tol left as they are,
 // h |u_n| < e tol between bodies slower than c tol / h);
+// GRAINFLOW_SUBSTEP_FACTOR=f and GRAINFLOW_ALERT=a set SolverParameters::substep_factor (the f in the
+// sub-step rule n = ceil(f v_max dt / r_min), default 8) and alert_relative (alert distance a r_min, default 0.5);
 // GRAINFLOW_TRACE=1 prints each step's sub-steps, sweeps (partial ones), contact updates and contacts on stderr;
 // GRAINFLOW_SAVE=file writes the end state (GrainSystem::save), GRAINFLOW_LOAD=file starts from one
 // (then t_end is the time simulated from it, and the solver parameters are the loaded ones, then the
@@ -84,6 +86,8 @@ int run(int n, double t_end, double dt) {
   if (const char* o = std::getenv("GRAINFLOW_ALLOWED_OVERLAP")) s.parameters.allowed_overlap = std::atof(o);
   if (const char* t = std::getenv("GRAINFLOW_REST_TOLERANCE")) s.parameters.rest_tolerance = std::atof(t);
   if (const char* v = std::getenv("GRAINFLOW_REST_SPEED")) s.parameters.rest_speed = std::atof(v);
+  if (const char* f = std::getenv("GRAINFLOW_SUBSTEP_FACTOR")) s.parameters.substep_factor = std::atof(f);
+  if (const char* a = std::getenv("GRAINFLOW_ALERT")) s.parameters.alert_relative = std::atof(a);
   const auto t0 = std::chrono::steady_clock::now();
   long iterations = 0, updates = 0, substeps = 0, halvings = 0, network = 0, partial = 0, corrections = 0,
        correction_iterations = 0, paired_updates = 0, kept = 0, patched = 0;
