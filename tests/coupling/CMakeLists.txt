@@ -26,3 +26,6 @@ gf_add_test(periodic_transfer_tests SOURCES test_periodic_transfer.cpp LIBS grai
 # The fluid's force on fixed grain sets: a fixed packed bed against its momentum balance and the drag law,
 # a towed fixed grain at the unresolved scale (test_fixed_sets.cpp, a few seconds of CPU).
 gf_add_test(fixed_set_force_tests SOURCES test_fixed_sets.cpp LIBS grainflow::coupling)
+# A fixed set with free axes in a fluid: a porous plate's terminal velocity, a held load, a floor, the
+# momentum exchange (test_free_sets.cpp, a few seconds of CPU).
+gf_add_test(free_set_tests SOURCES test_free_sets.cpp LIBS grainflow::coupling)

@@ -160,7 +160,6 @@ TEST(FixedPlateRun, BadKeysAreNamed) {
   expect({"grains[1].fixed=true", "grains[1].tag=\"base\""}, "grains[0].tag", "motion times are the tag's");
   expect({"contact.solver=\"apgd\""}, "grains[2].free", "gauss-seidel");
   expect({"contact.rolling_friction=0.1"}, "grains[2].free", "rolling resistance");
-  expect({"fluid.mesh=\"channel.msh\""}, "grains[2].free", "coupled case");
   expect({"grains[0].velocity=[]"}, "grains[0].motion_start", "no velocity");
   expect({"grains[0].motion_end=0.01"}, "grains[0].motion_end", "not later than motion_start");
   expect({"grains[2].load=[1.0]"}, "grains[2].load", "2 entries");

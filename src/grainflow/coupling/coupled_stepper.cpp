@@ -1033,6 +1033,62 @@ void CoupledStepper<dim>::hold_forces(double dt, double theta, const std::vector
       bodies.torque[b] /= (1.0 + theta * (a + a_rotation));
     }
   }
+  hold_driven_sets(dt, theta, report);
+}
+
+template <int dim>
+void CoupledStepper<dim>::hold_driven_sets(double dt, double theta, CoupledReport& report) {
+  // Fixed sets with free axes (GrainSystem::set_fixed_motion; docs/coupling.md, "Free sets in a fluid"):
+  // along its free axes the set is ONE body of mass M under M g, its load L, its contacts and the fluid's
+  // force F = sum_q (F_p,q + beta_q (u_q - v^n)) on its grains (force_, as for a free body: the drag
+  // at the set's velocity v^n, which every grain of it has). The drag is implicit as a free body's with
+  // a = dt sum_q beta_q / M over its grains: M (1 + theta a)(v^{n+1} - v^n) = dt (M g + L + F) + sum R,
+  // i.e. the held force (F - theta a (M g + L)) / (1 + theta a) over its bodies (GrainSystem sums
+  // them with L) and the contacts' inverse mass 1 / (M (1 + theta a)) (implicit_drag_factor of its
+  // bodies). The imposed axes ignore both. Resolved and shell-sampled grains are refused: their
+  // penalisation's added mass and the shell law's blend are written for free bodies only.
+  auto& g = *grains_;
+  auto& bodies = g.bodies;
+  const int n_groups = g.n_fixed_groups();
+  for (int group = 0; group < n_groups; ++group) {
+    const auto* motion = g.fixed_motion(group);
+    if (!motion || !motion->any_free()) continue;
+    const auto tag = static_cast<unsigned char>(group + 1);
+    for (std::size_t q = 0; q < force_.size(); ++q)
+      if (bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag &&
+          (beta_resolved_[q] > 0.0 || shell_blend_[q] > 0.0 || shell_target_[q] > 0.0))
+        throw Error("grain " + std::to_string(q) + " of fixed group " + std::to_string(group) +
+                        ", a set with free axes, is wider than its elements or shell-sampled (d / h = " +
+                        std::to_string(2.0 * radius_[q] / element_size_[q]) + ")",
+                    "fixed set with free axes in a fluid",
+                    "a free set's grains must be unresolved (d <= h, the drag law alone): use a coarser mesh, "
+                    "or impose the set's velocity on every axis");
+    double mass = 0.0, beta = 0.0;
+    int n_members = 0;
+    for (std::size_t b = 0; b < g.n_bodies(); ++b)
+      if (bodies.fixed[b] == tag) {
+        mass += g.mass(static_cast<int>(b));
+        beta += beta_body_[b];
+        ++n_members;
+      }
+    if (motion->mass > 0.0) mass = motion->mass;
+    if (!(mass > 0.0)) continue;  // GrainSystem::step refuses it
+    const double a = dt * beta / mass;
+    report.max_implicit_factor = std::max(report.max_implicit_factor, a);
+    for (std::size_t b = 0; b < g.n_bodies(); ++b)
+      if (bodies.fixed[b] == tag) {
+        implicit_factor_[b] = a;  // the set counted once (n_explicit_unstable): on its first body
+        break;
+      }
+    if (!parameters_.implicit_grain_drag || a == 0.0) continue;
+    const double k = theta * a;
+    const Point share = k * (mass * g.gravity + motion->load) / n_members;
+    for (std::size_t b = 0; b < g.n_bodies(); ++b)
+      if (bodies.fixed[b] == tag) {
+        bodies.force[b] = (bodies.force[b] - share) / (1.0 + k);
+        g.implicit_drag_factor[b] = k;
+      }
+  }
 }
 
 template <int dim>
@@ -1129,8 +1185,15 @@ void CoupledStepper<dim>::give_backward_euler_impulse(double dt) {
     if (beta_resolved_[q] > 0.0 || shell_blend_[q] > 0.0 || shell_target_[q] > 0.0 || beta_stiff_[q] == 0.0)
       continue;
     const auto b = static_cast<std::size_t>(g.particles.body[q]);
-    if (g.bodies.fixed[b]) continue;
-    const Point impulse = dt * beta_stiff_[q] * (g.bodies.v[b] - body_velocity_start_[b]);
+    Point change = g.bodies.v[b] - body_velocity_start_[b];
+    if (g.bodies.fixed[b]) {
+      // A set with free axes (hold_driven_sets): its backward Euler along them; fixed axes have none.
+      const auto* motion = g.fixed_motion(g.bodies.fixed[b] - 1);
+      if (!motion || !motion->any_free()) continue;
+      for (int c = 0; c < dim; ++c)
+        if (!motion->free[static_cast<std::size_t>(c)]) change[c] = 0.0;
+    }
+    const Point impulse = dt * beta_stiff_[q] * change;
     for (int k = share_offsets_[q]; k < share_offsets_[q + 1]; ++k) {
       const auto i = static_cast<std::size_t>(share_node_[static_cast<std::size_t>(k)]);
       for (std::size_t c = 0; c < dim; ++c)

@@ -461,6 +461,8 @@ class CoupledStepper {
   // bodies.force / torque from the per-grain force_ (drag evaluated with v^n) and beta_, with the
   // drag implicit with weight theta (1: backward Euler, 1/2: trapezoidal); lever arms from `centres`.
   void hold_forces(double dt, double theta, const std::vector<Point>& centres, CoupledReport& report);
+  // The held force and implicit factor of the fixed sets with free axes (hold_forces' last stage).
+  void hold_driven_sets(double dt, double theta, CoupledReport& report);
   // fixed_force_ and fixed_torque_ per fixed group from force_ and torque_, lever arms from `centres`
   // (the bodies' centres at the same time).
   void sum_fixed_sets(const std::vector<Point>& centres);

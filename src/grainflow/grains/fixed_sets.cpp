@@ -109,6 +109,23 @@ typename GrainSystem<dim>::Vec GrainSystem<dim>::fixed_set_velocity(int group) c
   return Vec::Zero();
 }
 
+// A driven set's external force: its load plus its bodies' bodies.force (the fluid coupling's held
+// force on the set's grains; 0 in a dry run), and its inverse mass in the contacts, 1 / (M (1 + k)) with
+// k its bodies' implicit_drag_factor (the coupling's implicit drag on the set, the same on each body).
+template <int dim>
+typename GrainSystem<dim>::Vec GrainSystem<dim>::driven_load(const DrivenSet& d) const {
+  Vec load = fixed_motion_[std::size_t(d.group)].load;
+  for (const int b : d.members) load += bodies.force[std::size_t(b)];
+  return load;
+}
+
+template <int dim>
+double GrainSystem<dim>::driven_inverse_mass(const DrivenSet& d) const {
+  const auto rep = std::size_t(d.members[0]);
+  return implicit_drag_factor.size() == bodies.size() ? d.inverse_mass / (1.0 + implicit_drag_factor[rep])
+                                                      : d.inverse_mass;
+}
+
 // The imposed velocities over the coming sub-step [t, t + h]: the motion's velocity times the part of
 // the sub-step inside [start, end] (1 exactly when all of it is), so that the set moves by
 // velocity x (time inside the window); a driven set's free axes get v* = v + h (g + F/M).
@@ -128,9 +145,10 @@ double GrainSystem<dim>::fixed_motion_speed(double dt) const {
       continue;
     }
     const DrivenSet& set = driven_sets_[std::size_t(d)];
+    const Vec load = driven_load(set);
     Vec v = bodies.v[b];  // its free components; the imposed ones at their speed if it moves
     for (int k = 0; k < dim; ++k)
-      v[k] = m.free[k] ? std::abs(v[k]) + dt * std::abs(set.inverse_mass * m.load[k]) : (moves ? std::abs(m.velocity[k]) : 0.0);
+      v[k] = m.free[k] ? std::abs(v[k]) + dt * std::abs(set.inverse_mass * load[k]) : (moves ? std::abs(m.velocity[k]) : 0.0);
     s = std::max(s, v.norm());
   }
   return s;
@@ -156,9 +174,10 @@ void GrainSystem<dim>::begin_fixed_motions(double h) {
   }
   for (const DrivenSet& d : driven_sets_) {
     const FixedMotion& m = fixed_motion_[std::size_t(d.group)];
+    const Vec load = driven_load(d);
     Vec v = bodies.v[std::size_t(d.members[0])];
     for (int k = 0; k < dim; ++k)
-      v[k] = m.free[k] ? v[k] + h * (gravity[k] + d.inverse_mass * m.load[k]) : fraction_of(m) * m.velocity[k];
+      v[k] = m.free[k] ? v[k] + h * (gravity[k] + d.inverse_mass * load[k]) : fraction_of(m) * m.velocity[k];
     for (const int b : d.members) {
       bodies.v[std::size_t(b)] = v;
       bodies.omega[std::size_t(b)] = Spin::Zero();
@@ -173,7 +192,7 @@ void GrainSystem<dim>::setup_driven_contacts() {
   driven_mask_.assign(nb, Vec::Ones());
   for (const DrivenSet& d : driven_sets_) {
     driven_mask_[std::size_t(d.members[0])] = d.free_mask;
-    effective_inverse_mass_[std::size_t(d.members[0])] = d.inverse_mass;
+    effective_inverse_mass_[std::size_t(d.members[0])] = driven_inverse_mass(d);
   }
   // the velocity change of the contact point of (free) body o at lever arm r per unit impulse e
   auto response = [&](int o, const Vec& r, const Vec& e) -> Vec {
@@ -187,13 +206,14 @@ void GrainSystem<dim>::setup_driven_contacts() {
     if (!on_a && !on_b) continue;  // (two fixed bodies make no contact, nor a fixed body and a wall)
     const DrivenSet& d = driven_sets_[std::size_t(driven_of_body_[std::size_t(on_a ? hd.a : hd.b)])];
     const int rep = d.members[0];
+    const double inverse_mass = effective_inverse_mass_[std::size_t(rep)];
     SweepContact& k = sweep_[c];
     const typename ContactSet<dim>::Frame& f = k.frame;
     typename ContactSet<dim>::Frame w;
     for (int l = 0; l < dim; ++l) {
       const Vec e = f.col(l);
       const Vec du = (on_a ? response(hd.b, k.rb, e) : response(hd.a, k.ra, e)) +
-                     Vec(d.inverse_mass * e.cwiseProduct(d.free_mask));
+                     Vec(inverse_mass * e.cwiseProduct(d.free_mask));
       w.col(l) = f.transpose() * du;
     }
     k.w_nn = w(0, 0);
@@ -203,7 +223,7 @@ void GrainSystem<dim>::setup_driven_contacts() {
                                            : ContactSet<dim>::TangentMat::Zero();
     // the warm start's impulse on the set (the set-up gave it to the other body only)
     const Vec pw = f * k.impulse;
-    bodies.v[std::size_t(rep)] += (on_a ? 1.0 : -1.0) * d.inverse_mass * pw.cwiseProduct(d.free_mask);
+    bodies.v[std::size_t(rep)] += (on_a ? 1.0 : -1.0) * inverse_mass * pw.cwiseProduct(d.free_mask);
     (on_a ? hd.a : hd.b) = rep;
   }
 }

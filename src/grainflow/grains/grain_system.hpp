@@ -416,7 +416,8 @@ class GrainSystem {
   // every step, not part of the state (not saved); empty or 0: plain inverse mass. Rotation is not
   // scaled (an unresolved grain's drag acts at its centre; for a resolved grain, whose held fluid
   // torque is divided by 1 + theta (a + a_rot), contacts holding it by friction carry only part of
-  // that torque: not done).
+  // that torque: not done). A driven set (set_fixed_motion with free axes) moves with 1 / (M (1 + k)),
+  // k its first body's factor, and under its load plus the sum of its bodies' bodies.force.
   std::vector<double> implicit_drag_factor;
   SolverParameters parameters;
   // Two independent contact updates at once in the 3D sweep (solve_contacts, update_pair): exact (the
@@ -482,6 +483,8 @@ class GrainSystem {
   void begin_fixed_motions(double h);
   void setup_driven_contacts();
   void finish_driven_sets();
+  Vec driven_load(const DrivenSet& d) const;            // its load + its bodies' bodies.force
+  double driven_inverse_mass(const DrivenSet& d) const;  // 1 / (M (1 + k)), k: implicit_drag_factor
 
   void save_state(SavedState& s) const;
   void restore_state(const SavedState& s);

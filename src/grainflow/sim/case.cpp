@@ -459,10 +459,6 @@ void Case::validate() const {
                                        "]'s: a set with free axes moves as one body of its own",
                  "give the set with free axes a tag no other set has (or load its grains as one set: generator = "
                  "\"csv\")");
-        if (fluid.enabled())
-          fail(*this, k + "free", "is given in a coupled case (fluid.mesh)",
-               "a set with free axes does not take the fluid's force on its grains into its motion (not "
-               "supported yet): impose its velocity on every axis, or run it without fluid");
         bool rolling = contact.rolling_friction > 0;
         for (const auto& f : friction) rolling = rolling || f.rolling_friction > 0;
         if (rolling)

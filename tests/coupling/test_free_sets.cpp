@@ -1,0 +1,341 @@
+// A fixed set with free axes in a fluid (GrainSystem::set_fixed_motion with free axes, moved by
+// CoupledStepper::hold_driven_sets; docs/coupling.md, "Free sets in a fluid"): along its free axes the
+// set is one body under its weight, its load, its contacts and the fluid's force on its grains, the drag
+// implicit as a free body's, and the fluid receives exactly the reaction.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include "grainflow/core/error.hpp"
+#include "grainflow/coupling/coupled_stepper.hpp"
+#include "grainflow/mesh/mesh.hpp"
+
+using namespace grainflow;
+using namespace grainflow::coupling;
+
+namespace {
+
+// A horizontal porous plate of n disks glued into one fixed set (group 0), free along y, at rest in
+// water-like fluid (rho_f = 1000, mu = 1e-2: Re = rho V d / mu ~ 0.2) in a 2D box W = 1 cm wide,
+// periodic along x (the fluid's sides: no wall shear) and closed by walls at y = 0 and 3 cm; mesh 8 x
+// 24 cells of h = 1.25 mm, disks d = 0.3 mm (h > 4 d: the unresolved scale, the drag law alone), 16 of
+// them at x = (i + 1/2) W / 16 (two per cell at a quarter and three quarters of it: every node of the
+// plate's element layer gets the same share, so the flow is one-dimensional), glass (2500 kg/m^3),
+// gravity -9.81 y, staggered or predictor-corrector, dt = 1 ms.
+struct Plate {
+  double load = 0.0;  // the set's load along y [N/m]
+  CouplingScheme scheme = CouplingScheme::staggered;
+  bool exact_momentum = false;
+  double dt = 1e-3;
+  int steps = 150;
+  bool floor = false;  // a row of free disks on a wall under the plate, touching it
+  int layers = 0;      // 0: the row of n_disks; else a slab of `layers` element layers, 4 disks per cell
+};
+
+constexpr double W = 0.01, H = 0.03, rho_f = 1000.0, mu = 1e-2, rho_s = 2500.0, g = 9.81, h = W / 8;
+constexpr int n_disks = 16;
+constexpr double y_plate = 0.02;
+// The row's disks, and the slab's (4 per cell of h^2: phi = 0.1 inside it).
+constexpr double row_radius = 1.5e-4;
+const double slab_radius = h * std::sqrt(0.1 / (4.0 * std::numbers::pi));
+double r = row_radius;
+int n_grains = n_disks;
+double disk_area() { return std::numbers::pi * r * r; }
+double buoyant_weight() { return n_grains * (rho_s - rho_f) * disk_area() * g; }  // [N/m]
+
+struct PlateRun {
+  std::vector<double> v;         // the set's velocity along y per step
+  std::vector<double> expected;  // the terminal velocity of the balance at the plate's porosity, per step
+  std::vector<double> seen;      // the same with the slip the coupling saw (u_g - V), per step
+  std::vector<double> reported;  // fixed_fluid_force y per step
+  double floor_force = 0.0;      // the wall's force along y (contacts), last step
+  double sideways = 0.0;         // largest |v_x| of the plate's bodies
+  bool together = true;          // the plate's bodies share the velocity bit for bit
+};
+
+// The law's drag on the plate as the coupling's model A gives it in a steady one-dimensional flow through
+// the plate (closed box: eps u + phi V = 0 at the plate, so the slip is w = u - V = -V / eps; the fluid's
+// momentum -eps dp/dy + rho_f eps g_y - n beta (u - v) = 0 gives each grain's pressure force its buoyancy
+// plus phi / eps of its drag): sum_g beta(d, eps_g, |w_g|) w_g / eps_g, beta Di Felice's per unit grain
+// volume in 2D (1.5 / d of the sphere's, coupled_stepper.hpp), eps_g the porosity at grain g.
+double plate_drag(double V, const std::vector<double>& eps) {
+  double sum = 0.0;
+  for (double e : eps) {
+    const double w = -V / e;
+    sum += exchange_coefficient(DragLaw::di_felice, 2 * r, e, std::abs(w), rho_f, mu) * 1.5 / (2 * r) * w / e;
+  }
+  return sum;
+}
+
+// The V at which plate_drag balances the buoyant weight and the load (bisection: monotone in V).
+double terminal_velocity(const std::vector<double>& eps, double load) {
+  const double drive = -buoyant_weight() + load;  // the rest of the set's forces along y
+  double lo = -1.0, hi = 1.0;
+  for (int k = 0; k < 200; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (plate_drag(mid, eps) + drive > 0.0 ? lo : hi) = mid;  // plate_drag decreases with V
+  }
+  return 0.5 * (lo + hi);
+}
+
+PlateRun run_plate(const Plate& c) {
+  const auto m = mesh::structured_box<2>(Vec<2>::Zero(), Vec<2>(W, H), {8, 24});
+  fluid::Parameters<2> fp;
+  fp.density = rho_f;
+  fp.viscosity = mu;
+  fp.gravity = Vec<2>(0.0, -g);
+  fluid::Solver<2> fluid(m, fp);
+  fluid.set_periodic("left", "right", Vec<2>(W, 0.0));
+  fluid.set_wall("bottom");
+  fluid.set_wall("top");
+  grains::GrainSystem<2> grains;
+  grains.gravity = Vec<2>(0.0, -g);
+  r = c.layers > 0 ? slab_radius : row_radius;
+  if (c.layers == 0)
+    for (int i = 0; i < n_disks; ++i) {
+      const int b = grains.add_grain(Vec<2>((i + 0.5) * W / n_disks, y_plate), r, rho_s, 0);
+      grains.set_fixed_group(b, 0);
+    }
+  else
+    for (int j = 0; j < 2 * c.layers; ++j)
+      for (int i = 0; i < 16; ++i) {
+        const int b = grains.add_grain(Vec<2>((i + 0.5) * h / 2, 0.01 + (j + 0.5) * h / 2), r, rho_s, 0);
+        grains.set_fixed_group(b, 0);
+      }
+  n_grains = int(grains.n_bodies());
+  int floor_tag = -1;
+  if (c.floor) {  // a free disk under each of the plate's, on a wall (a fixed body makes no wall contact)
+    for (int i = 0; i < n_disks; ++i) grains.add_grain(Vec<2>((i + 0.5) * W / n_disks, y_plate - 2 * r), r, rho_s, 0);
+    floor_tag = grains.boundaries.add_tag("floor");
+    grains.boundaries.add_mesh({Vec<2>(-0.001, y_plate - 3 * r), Vec<2>(W + 0.001, y_plate - 3 * r)}, {{0, 1}},
+                               {floor_tag});
+  }
+  grains::GrainSystem<2>::FixedMotion motion;
+  motion.free[1] = true;
+  motion.load = Vec<2>(0.0, c.load);
+  grains.set_fixed_motion(0, motion);
+  CoupledParameters cp;
+  cp.drag = DragLaw::di_felice;
+  cp.scheme = c.scheme;
+  cp.exact_momentum = c.exact_momentum;
+  CoupledStepper<2> stepper(grains, fluid, m, cp);
+  PlateRun out;
+  for (int s = 0; s < c.steps; ++s) {
+    const auto report = stepper.step(c.dt);
+    EXPECT_EQ(report.n_outside_mesh, 0);
+    EXPECT_EQ(report.n_resolved, 0);
+    const double V = grains.fixed_set_velocity(0).y();
+    out.v.push_back(V);
+    out.reported.push_back(stepper.fixed_fluid_force()[0].y());
+    std::vector<double> eps(static_cast<std::size_t>(n_grains));
+    std::vector<double> seen_slip(static_cast<std::size_t>(n_grains));
+    for (int i = 0; i < n_grains; ++i) {
+      int hint = -1;
+      stepper.interpolate(stepper.porosity(), 1, grains.particle_position(i), hint, &eps[std::size_t(i)]);
+      seen_slip[std::size_t(i)] = stepper.fluid_velocity_at_grains()[std::size_t(i)].y() - V;
+    }
+    out.expected.push_back(terminal_velocity(eps, c.load));
+    // The balance with the slip the coupling saw (u_g - V) in place of -V / eps (printed only).
+    double seen = 0.0;
+    for (int i = 0; i < n_grains; ++i) {
+      const double e = eps[std::size_t(i)], w = seen_slip[std::size_t(i)];
+      seen += exchange_coefficient(DragLaw::di_felice, 2 * r, e, std::abs(w), rho_f, mu) * 1.5 / (2 * r) * w / e;
+    }
+    out.seen.push_back(seen / (buoyant_weight() - c.load));
+    for (std::size_t b = 0; b < std::size_t(n_grains); ++b) {
+      out.sideways = std::max(out.sideways, std::abs(grains.bodies.v[b].x()));
+      out.together = out.together && grains.bodies.v[b] == grains.bodies.v[0];
+    }
+    if (floor_tag >= 0) out.floor_force = grains.boundaries.tag_force[std::size_t(floor_tag)].y();
+  }
+  return out;
+}
+
+}  // namespace
+
+// (i) Terminal velocity. A porous slab (a plate 12 element layers thick: 384 disks of d = 0.22 mm =
+// h / 5.6, 4 per cell, phi = 0.1 inside it: with the mesh's period its P1 porosity is uniform inside
+// whatever its position) sinks from rest and, after some 200 relaxation times tau = m / beta (0.7 ms; the
+// run 150 ms, the slab moving 0.4 mm), settles at the velocity at which its buoyant weight plus the load
+// balances its grains' drag from the law at its slip and porosity in the one-dimensional flow through it
+// (plate_drag: closed box, eps u + phi V = 0, the model's drag / eps; Di Felice 1994, per unit grain
+// volume in 2D), solved by bisection in the test with the porosity at each grain from the coupling's nodal
+// field. Tolerance 5% on the mean over the last 30 steps: that balance is the continuum's, which the P1
+// fields meet inside the slab but not in its edge layers (its porosity's jump smeared over an element, the
+// stabilised continuity there), an O(h / L) error: measured +3% with 6 layers, +1.5-2% with 12 (per step
+// +2.5-5.1% with the load, whose faster slab oscillates with its position in the layers: mean +3.7%).
+// And with the slip
+// the coupling saw, u_g - V (fluid_velocity_at_grains), in place of -V / eps: the sum of the law's drags /
+// eps balances the drive to 1% (the pressure force's phi / eps of the drag of the continuum; measured
+// 0.06%). With the load -B (twice the drive) and with the predictor-corrector scheme too. The plate's
+// bodies move together bit for bit and not sideways (x imposed at 0). Breaking it: without the fluid's
+// force in the set's motion (GrainSystem::driven_load without the bodies' force) the slab falls freely:
+// fails.
+TEST(FreeSetInAFluid, PorousPlateSinksAtTheTerminalVelocityOfItsGrainsDrag) {
+  for (int variant = 0; variant < 3; ++variant) {
+    Plate c;
+    c.layers = 12;
+    if (variant == 1) c.load = -buoyant_weight();
+    if (variant == 2) c.scheme = CouplingScheme::predictor_corrector;
+    const PlateRun run = run_plate(c);
+    std::printf("[free set, terminal] %s load %.2f B: V / V_balance (last steps):",
+                c.scheme == CouplingScheme::staggered ? "staggered" : "predictor-corrector",
+                -c.load / buoyant_weight());
+    for (std::size_t s = run.v.size() - 30; s < run.v.size(); s += 5) std::printf(" %.5f", run.v[s] / run.expected[s]);
+    std::printf("; V = %.4e m/s; seen-slip drag / drive %.5f\n", run.v.back(), run.seen.back());
+    double mean = 0.0;
+    for (std::size_t s = run.v.size() - 30; s < run.v.size(); ++s) {
+      mean += run.v[s] / run.expected[s] / 30.0;
+      EXPECT_NEAR(run.seen[s], 1.0, 0.01) << "variant " << variant << " step " << s;
+    }
+    std::printf("  mean V / V_balance over the last 30 steps %.5f\n", mean);
+    EXPECT_NEAR(mean, 1.0, 0.05) << "variant " << variant;
+    EXPECT_TRUE(run.together);
+    EXPECT_EQ(run.sideways, 0.0);
+  }
+}
+
+// (ii) A held load. With the load cancelling the buoyant weight, load = (rho_s - rho_f) V g, the plate
+// stays at rest in the fluid at rest: |V| below 1e-7 of its terminal velocity (7e-3 m/s) over 100 steps
+// (the P1 pressure holds the hydrostatic field exactly; what remains is the fluid's iterations'
+// tolerance, 1e-8 on the relative change of (u, p); measured 4e-9). Breaking it: with the fluid's pressure force left out of the set's motion it sinks at
+// its terminal velocity without buoyancy.
+// (iii) Resting on a floor: the plate lying on a row of free disks (one under each of its own) on a wall
+// (a fixed body makes no contact with a wall), load 0, dt = 20 ms (a = dt sum beta / M = 15: the drag
+// much stiffer than one step), 20 steps: the wall carries the buoyant weight of both rows to 1e-6 (the
+// contacts see the set's implicit drag, 1 / (M (1 + a)): without it the plate's part would be 1 / (1 + a)
+// of its weight, the drag at rest holding the rest; GrainSystem::driven_inverse_mass).
+TEST(FreeSetInAFluid, LoadHoldsThePlateAtRestAndAFloorCarriesItsBuoyantWeight) {
+  {
+    r = row_radius;
+    n_grains = n_disks;
+    Plate c;
+    c.load = buoyant_weight();
+    c.steps = 100;
+    const PlateRun run = run_plate(c);
+    double largest = 0.0;
+    for (double v : run.v) largest = std::max(largest, std::abs(v));
+    const double v_t = std::abs(terminal_velocity(std::vector<double>(n_disks, 0.95), 0.0));
+    std::printf("[free set, held] largest |V| / V_t = %.2e\n", largest / v_t);
+    EXPECT_LT(largest, 1e-7 * v_t);
+  }
+  {
+    Plate c;
+    c.floor = true;
+    c.dt = 0.02;
+    c.steps = 60;
+    const PlateRun run = run_plate(c);
+    std::printf("[free set, floor] wall force / buoyant weight = %.9f, last |V| %.1e m/s\n",
+                -run.floor_force / (2 * buoyant_weight()), std::abs(run.v.back()));
+    EXPECT_NEAR(-run.floor_force / (2 * buoyant_weight()), 1.0, 1e-6);
+  }
+}
+
+namespace {
+
+// The fluid's discrete momentum change int rho eps_h (u - u_old) (its mass matrix's row sums, element by
+// element with the exact P1 products; as in test_fixed_sets.cpp and test_momentum.cpp).
+Vec<2> fluid_momentum_change(const mesh::Mesh<2>& m, double rho, const std::vector<double>& eps,
+                             const std::vector<double>& u, const std::vector<double>& u_old) {
+  Vec<2> change = Vec<2>::Zero();
+  for (int e = 0; e < m.n_simplices(); ++e) {
+    const auto& sx = m.simplices()[static_cast<std::size_t>(e)];
+    double eps_sum = 0.0;
+    Vec<2> du_sum = Vec<2>::Zero(), diagonal = Vec<2>::Zero();
+    for (int a = 0; a <= 2; ++a) {
+      const auto i = static_cast<std::size_t>(sx[static_cast<std::size_t>(a)]);
+      const Vec<2> du(u[2 * i] - u_old[2 * i], u[2 * i + 1] - u_old[2 * i + 1]);
+      eps_sum += eps[i];
+      du_sum += du;
+      diagonal += eps[i] * du;
+    }
+    change += rho * m.measure(e) * (eps_sum * du_sum + diagonal) / 12.0;
+  }
+  return change;
+}
+
+}  // namespace
+
+// (iv) Momentum exchange. The plate of (i) driven by its load alone (no gravity) through a fluid
+// periodic along x and y (Stokes, backward Euler: nothing else acts on the fluid, its viscous rows sum to
+// zero), with CoupledParameters::exact_momentum: per step the fluid's discrete momentum change plus the
+// set's, M (v^{n+1} - v^n), is the load's impulse dt L along the free axis y, to 1e-10 of dt |L| (the
+// fluid receives exactly the reaction of what the set received: the drag at u^{n+1}, the pressure force's
+// adjoint, and the set's backward-Euler part, CoupledStepper::give_backward_euler_impulse). dt = 10 ms,
+// a = dt sum beta / M = 7.5. Breaking it: without the set's backward-Euler part handed to the fluid the
+// balance misses dt sum beta (v^{n+1} - v^n), 0.88 of dt |L| in the first step.
+TEST(FreeSetInAFluid, FluidReceivesExactlyTheReactionOfTheSetsFluidForce) {
+  const auto m = mesh::structured_box<2>(Vec<2>::Zero(), Vec<2>(W, W), {8, 8});
+  fluid::Parameters<2> fp;
+  fp.density = rho_f;
+  fp.viscosity = mu;
+  fp.stokes = true;
+  fluid::Solver<2> fluid(m, fp);
+  fluid.set_periodic("left", "right", Vec<2>(W, 0.0));
+  fluid.set_periodic("bottom", "top", Vec<2>(0.0, W));
+  grains::GrainSystem<2> grains;
+  r = row_radius;
+  n_grains = n_disks;
+  for (int i = 0; i < n_disks; ++i) {
+    const int b = grains.add_grain(Vec<2>((i + 0.5) * W / n_disks, 0.6 * W), r, rho_s, 0);
+    grains.set_fixed_group(b, 0);
+  }
+  const double load = -buoyant_weight();
+  grains::GrainSystem<2>::FixedMotion motion;
+  motion.free[1] = true;
+  motion.load = Vec<2>(0.0, load);
+  grains.set_fixed_motion(0, motion);
+  const double mass = n_disks * rho_s * disk_area(), dt = 0.01;
+  CoupledParameters cp;
+  cp.drag = DragLaw::di_felice;
+  cp.exact_momentum = true;
+  CoupledStepper<2> stepper(grains, fluid, m, cp);
+  double worst = 0.0;
+  for (int s = 0; s < 15; ++s) {
+    const std::vector<double> u_old = fluid.velocity();
+    const double v_old = grains.fixed_set_velocity(0).y();
+    const auto report = stepper.step(dt);
+    EXPECT_EQ(report.n_outside_mesh, 0);
+    const Vec<2> dp = fluid_momentum_change(m, rho_f, fluid.porosity(), fluid.velocity(), u_old);
+    const double set = mass * (grains.fixed_set_velocity(0).y() - v_old);
+    worst = std::max(worst, std::abs(dp.y() + set - dt * load) / (dt * std::abs(load)));
+    if (s == 0) std::printf("[free set, momentum] step 1: a = %.2f, ", report.max_implicit_factor);
+  }
+  std::printf("worst |dP_fluid + M dv - dt L| / (dt |L|) = %.1e, V = %.3e m/s\n", worst,
+              grains.fixed_set_velocity(0).y());
+  EXPECT_LT(worst, 1e-10);
+  EXPECT_LT(grains.fixed_set_velocity(0).y(), 0.0);
+}
+
+// (v) A free set's grains must be unresolved: a disk wider than its elements (d = 3 h) in a free set is
+// refused at the step, naming the set.
+TEST(FreeSetInAFluid, ResolvedGrainsInAFreeSetAreRefused) {
+  const auto m = mesh::structured_box<2>(Vec<2>::Zero(), Vec<2>(W, W), {16, 16});
+  fluid::Parameters<2> fp;
+  fp.density = rho_f;
+  fp.viscosity = mu;
+  fluid::Solver<2> fluid(m, fp);
+  fluid.set_wall("bottom");
+  fluid.set_wall("top");
+  fluid.set_wall("left");
+  fluid.set_wall("right");
+  grains::GrainSystem<2> grains;
+  const int b = grains.add_grain(Vec<2>(0.5 * W, 0.5 * W), 1.5 * W / 16, rho_s, 0);
+  grains.set_fixed_group(b, 0);
+  grains::GrainSystem<2>::FixedMotion motion;
+  motion.free[1] = true;
+  grains.set_fixed_motion(0, motion);
+  CoupledParameters cp;
+  cp.porosity = PorosityMethod::overlap;
+  CoupledStepper<2> stepper(grains, fluid, m, cp);
+  try {
+    stepper.step(1e-3);
+    ADD_FAILURE() << "a resolved grain in a free set was accepted";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("fixed group 0"), std::string::npos) << what;
+    EXPECT_NE(what.find("unresolved"), std::string::npos) << what;
+  }
+}
