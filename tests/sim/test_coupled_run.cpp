@@ -593,6 +593,42 @@ tag = "probe"
   std::printf("\n");
 }
 
+// A fixed set with free axes in a coupled case ([[grains]] free, load; docs/coupling.md, "Free sets in a
+// fluid"): a porous piston of 19 glued beads (free = ["y"], load 0) under the rain of beads in the water
+// box sinks (its velocity_piston_y negative from the first step on: its buoyant weight drives it, the
+// water's drag opposes it, fluid_force_piston_y > 0), and the run restarts bit for bit through the
+// driver (0.04 s -> 0.08 s against the straight run: checkpoint byte for byte, its monitors' columns
+// equal).
+TEST(CoupledRun, FreeFixedSetInAFluidSinksAndRestartsExactly) {
+  const std::string text = std::string(rain_2d) + R"(
+[[grains]]
+generator = "lattice"
+min = [0.0, 0.012]
+max = [0.02, 0.0131]
+radius = 5e-4
+fixed = true
+free = ["y"]
+tag = "piston"
+)";
+  const std::string path = write_case("free-fixed-set", text);
+  const std::string a = scratch("free-fixed-set-straight"), b = scratch("free-fixed-set-restarted");
+  sim::run_case(sim::load_case(path, {"time.end=0.08"}), quiet(a));
+  sim::run_case(sim::load_case(path, {"time.end=0.04"}), quiet(b));
+  sim::restart_run(b, {"time.end=0.08"}, quiet(b));
+  expect_same_bytes(a + "/checkpoint.bin", b + "/checkpoint.bin");
+  const auto ma = io::read_monitor_csv(a + "/monitors.csv"), mb = io::read_monitor_csv(b + "/monitors.csv");
+  ASSERT_EQ(ma.rows.size(), 41u);
+  ASSERT_EQ(mb.rows.size(), 41u);
+  for (const std::string c : {"velocity_piston_y", "position_piston_y", "fluid_force_piston_y", "force_piston_y"})
+    EXPECT_EQ(ma.column(c), mb.column(c)) << c;
+  const auto v = ma.column("velocity_piston_y"), f = ma.column("fluid_force_piston_y");
+  for (std::size_t k = 1; k < v.size(); ++k) {
+    EXPECT_LT(v[k], 0.0) << "row " << k;
+    EXPECT_GT(f[k], 0.0) << "row " << k;
+  }
+  std::printf("[coupled free set] piston velocity at 0.08 s %.4e m/s, fluid force %.4e N/m\n", v.back(), f.back());
+}
+
 // A fixed set's tag that is also a fluid boundary's name would give two fluid_force_<name>_* columns of
 // one name in monitors.csv: refused at load, naming the key.
 TEST(CoupledRun, FixedSetTaggedAsAFluidBoundaryIsRefused) {
