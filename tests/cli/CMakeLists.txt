@@ -4,7 +4,7 @@ set(EXPECT_FAILURE ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.sh)
 set(BAD ${CMAKE_CURRENT_SOURCE_DIR}/bad)
 
 add_test(NAME cli.help COMMAND ${GF} --help)
-foreach(example tetris-2d mixer-3d column-collapse-2d cavity-2d porous-channel-2d cylinder-2d rayleigh-taylor-2d jigging-2d avalanche-2d immersed-collapse-2d sedimentation-2d)
+foreach(example tetris-2d mixer-3d column-collapse-2d cavity-2d porous-channel-2d cylinder-2d rayleigh-taylor-2d jigging-2d avalanche-2d immersed-collapse-2d sedimentation-2d porous-piston-2d)
   add_test(NAME cli.check_example.${example} COMMAND ${GF} check -q ${PROJECT_SOURCE_DIR}/examples/${example}/case.toml)
 endforeach()
 # sedimentation-3d asks for fluid.linear_solver = "petsc": checked only in a build with PETSc (without it

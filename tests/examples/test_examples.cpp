@@ -925,3 +925,52 @@ TEST(ChuteExample, SteadyFlowCarriesItsWeightOnTheBaseWithABagnoldProfile) {
   EXPECT_GT(a_best, 1.25);
   EXPECT_LT(u_base, 0.25 * u_s);
 }
+
+// porous-piston-2d: a row of 19 glass beads (d = 1 mm, 2500 kg/m^3) glued into one fixed set free along y
+// with a load L = -0.22 N/m, released at the top of a 2 x 6 cm box of water (unresolved, h = 4 d) above a
+// lattice bed of 133 beads; the whole example (0.6 s, 300 steps, under a second of CPU). Checked:
+//  - it sinks from the first step until it lands, its bodies together (velocity_piston_y < 0);
+//  - at its terminal velocity (0.06-0.24 s: after some 10 relaxation times, and more than 10 mm = 2.5 h
+//    above the bed, whose porosity slows the water's escape below it: +6.5% at 0.276 s) the water's force
+//    on it balances its weight and the load, fluid_force_piston_y = M g - L, in every row to 5% (it
+//    fluctuates with the piston's position in the element layers: measured within 3.5%), and its speed
+//    is steady (within 5% of its mean there);
+//  - at rest on the bed (t >= 0.45 s) the water's force is its buoyancy rho_f V g (to 2e-3: the
+//    hydrostatic pressure gradient, P1-exact, and the bed's draining flow; measured 6e-4) and the bed's
+//    contacts carry its buoyant weight plus the load, force_piston_y = (M - rho_f V) g - L (2e-3;
+//    measured 2e-4), at rest (|v| < 1e-4 m/s).
+TEST(PorousPistonExample, LoadedPistonSinksAtASteadySpeedAndHandsItsLoadToTheBed) {
+  sim::Case c;
+  const std::string dir = run_example("porous-piston-2d", {"output.checkpoint_interval=0"}, "full", &c);
+  const auto m = io::read_monitor_csv(dir + "/monitors.csv");
+  ASSERT_EQ(m.rows.size(), 301u);
+  const double r = 5e-4, area = 19 * std::numbers::pi * r * r, rho_s = c.materials.at(0).density;
+  const double rho_f = c.fluid.density, load = c.grains.at(1).load.at(1);
+  const double weight = rho_s * area * g, buoyancy = rho_f * area * g;
+  const auto t = m.column("time"), v = m.column("velocity_piston_y"), f = m.column("fluid_force_piston_y"),
+             contact = m.column("force_piston_y");
+  double mean = 0.0;
+  int n = 0;
+  for (std::size_t k = 0; k < t.size(); ++k)
+    if (t[k] >= 0.06 && t[k] <= 0.24) mean += v[k], ++n;
+  mean /= n;
+  double largest_swing = 0.0;
+  for (std::size_t k = 1; k < t.size(); ++k) {
+    if (contact[k] == 0.0) {
+      EXPECT_LT(v[k], 0.0) << "t = " << t[k];
+    }
+    if (t[k] >= 0.06 && t[k] <= 0.24) {
+      EXPECT_NEAR(f[k] / (weight - load), 1.0, 0.05) << "t = " << t[k];
+      EXPECT_NEAR(v[k] / mean, 1.0, 0.05) << "t = " << t[k];
+      largest_swing = std::max(largest_swing, std::abs(f[k] / (weight - load) - 1.0));
+    }
+    if (t[k] >= 0.45) {
+      EXPECT_NEAR(f[k] / buoyancy, 1.0, 2e-3) << "t = " << t[k];
+      EXPECT_NEAR(contact[k] / (weight - buoyancy - load), 1.0, 2e-3) << "t = " << t[k];
+      EXPECT_LT(std::abs(v[k]), 1e-4) << "t = " << t[k];
+    }
+  }
+  std::printf("[porous piston] terminal velocity %.4f m/s; water's force / (M g - L) within %.3f; at rest: "
+              "water's force / buoyancy %.5f, bed's force / (buoyant weight - L) %.5f\n",
+              mean, largest_swing, f.back() / buoyancy, contact.back() / (weight - buoyancy - load));
+}

@@ -190,7 +190,8 @@ void GrainSetCase::describe(config::Visitor& v) {
   check_motion_window(v, motion_start, motion_end);
   v.value("free", free,
           {.doc = "fixed sets: the axes (\"x\", \"y\", \"z\") along which the set's velocity is not imposed: it "
-                  "moves along them as ONE rigid body of mass `mass`, under gravity, `load` and its contacts, "
+                  "moves along them as ONE rigid body of mass `mass`, under gravity, `load`, its contacts and "
+                  "(coupled) the fluid's force on its grains, "
                   "solved with the contacts (implicit), without rotation; along the other axes it moves with "
                   "velocity (a shear-cell plate at imposed pressure: free = [\"y\"]; a piston); `velocity`'s "
                   "free components are its initial velocity; monitors.csv reports position_<tag>_<axis> and "
