@@ -197,6 +197,72 @@ TEST(FreeSetInAFluid, PorousPlateSinksAtTheTerminalVelocityOfItsGrainsDrag) {
   }
 }
 
+// (i, 3D) The slab of (i) in 3D: a closed box 2 h x 3 cm x 2 h (h = 1.25 mm; periodic along x and z, walls
+// at y = 0 and 3 cm; Kuhn tetrahedra), 12 element layers of 8 spheres per cell (2 x 2 x 2, d = 0.36 mm =
+// h / 3.5, phi = 0.1; with the mesh's period the P1 porosity is uniform inside), free along y, load 0,
+// staggered, 150 steps of 1 ms: the terminal velocity of the same one-dimensional balance with the
+// sphere's law (no 2D volume factor), tolerance 5% on the mean of the last 30 steps, as (i).
+TEST(FreeSetInAFluid, PorousSlabSinksAtTheTerminalVelocityOfItsGrainsDrag3D) {
+  constexpr int dim = 3;
+  const auto m = mesh::structured_box<dim>(Vec<dim>::Zero(), Vec<dim>(2 * h, H, 2 * h), {2, 24, 2});
+  fluid::Parameters<dim> fp;
+  fp.density = rho_f;
+  fp.viscosity = mu;
+  fp.gravity = Vec<dim>(0.0, -g, 0.0);
+  fluid::Solver<dim> fluid(m, fp);
+  fluid.set_periodic("left", "right", Vec<dim>(2 * h, 0.0, 0.0));
+  fluid.set_periodic("back", "front", Vec<dim>(0.0, 0.0, 2 * h));
+  fluid.set_wall("bottom");
+  fluid.set_wall("top");
+  grains::GrainSystem<dim> grains;
+  grains.gravity = Vec<dim>(0.0, -g, 0.0);
+  const double a = 0.5 * h * std::cbrt(0.1 * 6.0 / (8.0 * std::numbers::pi));  // 8 per h^3: phi = 0.1
+  for (int j = 0; j < 24; ++j)
+    for (int i = 0; i < 4; ++i)
+      for (int k = 0; k < 4; ++k) {
+        const int b = grains.add_grain(Vec<dim>((i + 0.5) * h / 2, 0.01 + (j + 0.5) * h / 2, (k + 0.5) * h / 2), a,
+                                       rho_s, 0);
+        grains.set_fixed_group(b, 0);
+      }
+  const auto n = grains.n_bodies();
+  grains::GrainSystem<dim>::FixedMotion motion;
+  motion.free[1] = true;
+  grains.set_fixed_motion(0, motion);
+  CoupledParameters cp;
+  cp.drag = DragLaw::di_felice;
+  CoupledStepper<dim> stepper(grains, fluid, m, cp);
+  const double drive = n * (rho_s - rho_f) * 4.0 / 3.0 * std::numbers::pi * a * a * a * g;
+  double mean = 0.0;
+  const int steps = 150;
+  for (int s = 0; s < steps; ++s) {
+    const auto report = stepper.step(1e-3);
+    EXPECT_EQ(report.n_outside_mesh, 0);
+    EXPECT_EQ(report.n_resolved, 0);
+    std::vector<double> eps(n);
+    for (std::size_t q = 0; q < n; ++q) {
+      int hint = -1;
+      stepper.interpolate(stepper.porosity(), 1, grains.particle_position(int(q)), hint, &eps[q]);
+    }
+    auto drag = [&](double V) {
+      double sum = 0.0;
+      for (double e : eps) {
+        const double w = -V / e;
+        sum += exchange_coefficient(DragLaw::di_felice, 2 * a, e, std::abs(w), rho_f, mu) * w / e;
+      }
+      return sum;
+    };
+    double lo = -1.0, hi = 1.0;
+    for (int k = 0; k < 200; ++k) {
+      const double mid = 0.5 * (lo + hi);
+      (drag(mid) - drive > 0.0 ? lo : hi) = mid;
+    }
+    if (s >= steps - 30) mean += grains.fixed_set_velocity(0).y() / (0.5 * (lo + hi)) / 30.0;
+  }
+  std::printf("[free set, terminal 3D] %zu spheres: mean V / V_balance over the last 30 steps %.5f, V = %.4e m/s\n", n,
+              mean, grains.fixed_set_velocity(0).y());
+  EXPECT_NEAR(mean, 1.0, 0.05);
+}
+
 // (ii) A held load. With the load cancelling the buoyant weight, load = (rho_s - rho_f) V g, the plate
 // stays at rest in the fluid at rest: |V| below 1e-7 of its terminal velocity (7e-3 m/s) over 100 steps
 // (the P1 pressure holds the hydrostatic field exactly; what remains is the fluid's iterations'
