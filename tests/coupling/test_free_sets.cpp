@@ -26,12 +26,14 @@ namespace {
 // gravity -9.81 y, staggered or predictor-corrector, dt = 1 ms.
 struct Plate {
   double load = 0.0;  // the set's load along y [N/m]
+  double mass = 0.0;  // the set's `mass` key (0: its grains' mass)
   CouplingScheme scheme = CouplingScheme::staggered;
   bool exact_momentum = false;
   double dt = 1e-3;
   int steps = 150;
   bool floor = false;  // a row of free disks on a wall under the plate, touching it
   int layers = 0;      // 0: the row of n_disks; else a slab of `layers` element layers, 4 disks per cell
+  bool hydrostatic = false;  // start the fluid at rest from its hydrostatic pressure (else p = 0)
 };
 
 constexpr double W = 0.01, H = 0.03, rho_f = 1000.0, mu = 1e-2, rho_s = 2500.0, g = 9.81, h = W / 8;
@@ -90,6 +92,11 @@ PlateRun run_plate(const Plate& c) {
   fluid.set_periodic("left", "right", Vec<2>(W, 0.0));
   fluid.set_wall("bottom");
   fluid.set_wall("top");
+  if (c.hydrostatic) {
+    std::vector<double> p(static_cast<std::size_t>(m.n_nodes()));
+    for (int i = 0; i < m.n_nodes(); ++i) p[std::size_t(i)] = rho_f * g * (H - m.nodes()[std::size_t(i)].y());
+    fluid.set_state(std::vector<double>(2 * p.size(), 0.0), p);
+  }
   grains::GrainSystem<2> grains;
   grains.gravity = Vec<2>(0.0, -g);
   r = c.layers > 0 ? slab_radius : row_radius;
@@ -115,6 +122,7 @@ PlateRun run_plate(const Plate& c) {
   grains::GrainSystem<2>::FixedMotion motion;
   motion.free[1] = true;
   motion.load = Vec<2>(0.0, c.load);
+  motion.mass = c.mass;
   grains.set_fixed_motion(0, motion);
   CoupledParameters cp;
   cp.drag = DragLaw::di_felice;
@@ -403,5 +411,92 @@ TEST(FreeSetInAFluid, ResolvedGrainsInAFreeSetAreRefused) {
     const std::string what = e.what();
     EXPECT_NE(what.find("fixed group 0"), std::string::npos) << what;
     EXPECT_NE(what.find("unresolved"), std::string::npos) << what;
+  }
+}
+
+// (vi) A one-grain set is a free grain. One disk (d = 0.3 mm, the row's) in a closed 1 x 3 cm box of the
+// water-like fluid, set moving at 2 mm/s along x: once as a fixed set free along x and y (load 0), once
+// left free; the same fluid, scheme and 64 grain sub-steps in both (min_substeps: the count follows the
+// speeds, which differ at round-off), coupling.implicit_pressure off (a free grain's implicit pressure
+// term, the added mass, is not given to a set). Then hold_driven_sets with one body and no load is
+// hold_forces' free grain: the held force (F - theta a m g) / (1 + theta a), the contacts' inverse mass
+// 1 / (m (1 + theta a)), the same theta in the predictor and the corrector. The velocities (both
+// components, 60 steps of 2 ms) agree to 1e-12 of the largest |v| at every step, staggered and
+// predictor-corrector (measured 1.3e-14: the same operations in another order). Breaking it: theta = 1
+// in hold_driven_sets (k = a) fails the predictor-corrector case (0.16); staggered has theta = 1 anyway.
+TEST(FreeSetInAFluid, OneGrainSetMovesAsAFreeGrain) {
+  for (const auto scheme : {CouplingScheme::staggered, CouplingScheme::predictor_corrector}) {
+    std::vector<double> v[2];
+    for (int set = 0; set < 2; ++set) {
+      const auto m = mesh::structured_box<2>(Vec<2>::Zero(), Vec<2>(W, H), {8, 24});
+      fluid::Parameters<2> fp;
+      fp.density = rho_f;
+      fp.viscosity = mu;
+      fp.gravity = Vec<2>(0.0, -g);
+      fluid::Solver<2> fluid(m, fp);
+      for (const char* side : {"left", "right", "bottom", "top"}) fluid.set_wall(side);
+      grains::GrainSystem<2> grains;
+      grains.gravity = Vec<2>(0.0, -g);
+      grains.parameters.min_substeps = 64;
+      const int b = grains.add_grain(Vec<2>(0.37 * W, y_plate), row_radius, rho_s, 0);
+      if (set) {
+        grains.set_fixed_group(b, 0);
+        grains::GrainSystem<2>::FixedMotion motion;
+        motion.free[0] = motion.free[1] = true;
+        motion.velocity = Vec<2>(2e-3, 0.0);
+        grains.set_fixed_motion(0, motion);
+      }
+      grains.bodies.v[std::size_t(b)] = Vec<2>(2e-3, 0.0);
+      CoupledParameters cp;
+      cp.drag = DragLaw::di_felice;
+      cp.scheme = scheme;
+      cp.implicit_pressure = false;
+      CoupledStepper<2> stepper(grains, fluid, m, cp);
+      for (int s = 0; s < 60; ++s) {
+        const auto report = stepper.step(2e-3);
+        EXPECT_EQ(report.grains.n_substeps, 64);
+        v[set].push_back(grains.bodies.v[std::size_t(b)].x());
+        v[set].push_back(grains.bodies.v[std::size_t(b)].y());
+      }
+    }
+    double worst = 0.0, largest = 0.0;
+    for (std::size_t k = 0; k < v[0].size(); ++k) {
+      worst = std::max(worst, std::abs(v[1][k] - v[0][k]));
+      largest = std::max(largest, std::abs(v[0][k]));
+    }
+    std::printf("[free set, one grain] %s: worst |v_set - v_free| / max |v| = %.2e (max |v| %.3e m/s)\n",
+                scheme == CouplingScheme::staggered ? "staggered" : "predictor-corrector", worst / largest, largest);
+    EXPECT_GT(largest, 1e-3);
+    EXPECT_LT(worst, 1e-12 * largest);
+  }
+}
+
+// (vii) The set's `mass` key in a fluid. The row of (ii) with mass = 3 x its grains' mass and the load that
+// balances that weight less the fluid's buoyancy on its grains, L = M g - rho_f V g (the fluid's force on a
+// grain at rest is its buoyancy: its volume, not the set's mass), with the stiff drag of dt = 20 ms
+// (a = dt sum beta / M ~ 5), 40 steps, staggered and predictor-corrector (the fluid started from its
+// hydrostatic pressure: from p = 0 the first predicted pressure is not yet hydrostatic and the set,
+// held explicitly against it, takes a kick of 1e-6 m/s before the corrector): the set stays at rest,
+// |V| < 1e-12 m/s (measured 8e-16 staggered, 1e-15 predictor-corrector; the terminal velocity without
+// the load is 7e-3 m/s). The held force's share theta a (M g + L) / (1 + theta a) and the implicit
+// factor a use the set's M, not its grains'. Breaking it: hold_driven_sets with the grains' mass (the
+// `mass` key ignored in the coupling) moves it at 1.3 m/s: fails.
+TEST(FreeSetInAFluid, HeavierSetWithItsMassKeyIsHeldByItsLoad) {
+  for (const auto scheme : {CouplingScheme::staggered, CouplingScheme::predictor_corrector}) {
+    r = row_radius;
+    n_grains = n_disks;
+    Plate c;
+    c.scheme = scheme;
+    c.hydrostatic = scheme == CouplingScheme::predictor_corrector;
+    c.mass = 3.0 * n_disks * rho_s * disk_area();
+    c.load = c.mass * g - n_disks * rho_f * disk_area() * g;
+    c.dt = 0.02;
+    c.steps = 40;
+    const PlateRun run = run_plate(c);
+    double largest = 0.0;
+    for (double v : run.v) largest = std::max(largest, std::abs(v));
+    std::printf("[free set, mass key] %s: largest |V| = %.2e m/s\n",
+                scheme == CouplingScheme::staggered ? "staggered" : "predictor-corrector", largest);
+    EXPECT_LT(largest, 1e-12);
   }
 }
