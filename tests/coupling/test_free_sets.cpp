@@ -170,15 +170,17 @@ PlateRun run_plate(const Plate& c) {
 // balances its grains' drag from the law at its slip and porosity in the one-dimensional flow through it
 // (plate_drag: closed box, eps u + phi V = 0, the model's drag / eps; Di Felice 1994, per unit grain
 // volume in 2D), solved by bisection in the test with the porosity at each grain from the coupling's nodal
-// field. Tolerance 5% on the mean over the last 30 steps: that balance is the continuum's, which the P1
-// fields meet inside the slab but not in its edge layers (its porosity's jump smeared over an element, the
-// stabilised continuity there), an O(h / L) error: measured +3% with 6 layers, +1.5-2% with 12 (per step
-// +2.5-5.1% with the load, whose faster slab oscillates with its position in the layers: mean +3.7%).
-// And with the slip
-// the coupling saw, u_g - V (fluid_velocity_at_grains), in place of -V / eps: the sum of the law's drags /
-// eps balances the drive to 1% (the pressure force's phi / eps of the drag of the continuum; measured
-// 0.06%). With the load -B (twice the drive) and with the predictor-corrector scheme too. The plate's
-// bodies move together bit for bit and not sideways (x imposed at 0). Breaking it: without the fluid's
+// field. Tolerance on the mean over the last 30 steps 3% with load 0: that balance is the continuum's,
+// which the P1 fields meet inside the slab but not in its edge layers (its porosity's jump smeared over
+// an element, the stabilised continuity there), an O(h / L) error: measured +3% with 6 layers, +1.76%
+// with 12 (staggered and predictor-corrector alike). 5% with the load -B (twice the drive): the faster
+// slab crosses the element layers twice as fast and its velocity oscillates with its position in them
+// (per step +2.1-5.1%), the mean over 30 steps not a whole number of those swings: measured +3.7%.
+// And with the slip the coupling saw, u_g - V (fluid_velocity_at_grains), in place of -V / eps: the sum
+// of the law's drags / eps balances the drive to 4e-3 in each of the last 30 steps (the pressure force's
+// phi / eps of the drag of the continuum; measured 6e-4 at the last step, at worst 2.0e-3 over the last 30,
+// with the same swings with the slab's position in the layers). With the predictor-corrector scheme too.
+// The plate's bodies move together bit for bit and not sideways (x imposed at 0). Breaking it: without the fluid's
 // force in the set's motion (GrainSystem::driven_load without the bodies' force) the slab falls freely:
 // fails.
 TEST(FreeSetInAFluid, PorousPlateSinksAtTheTerminalVelocityOfItsGrainsDrag) {
@@ -193,13 +195,18 @@ TEST(FreeSetInAFluid, PorousPlateSinksAtTheTerminalVelocityOfItsGrainsDrag) {
                 -c.load / buoyant_weight());
     for (std::size_t s = run.v.size() - 30; s < run.v.size(); s += 5) std::printf(" %.5f", run.v[s] / run.expected[s]);
     std::printf("; V = %.4e m/s; seen-slip drag / drive %.5f\n", run.v.back(), run.seen.back());
-    double mean = 0.0;
+    double mean = 0.0, seen_worst = 0.0, lowest = 2.0, highest = 0.0;
     for (std::size_t s = run.v.size() - 30; s < run.v.size(); ++s) {
       mean += run.v[s] / run.expected[s] / 30.0;
-      EXPECT_NEAR(run.seen[s], 1.0, 0.01) << "variant " << variant << " step " << s;
+      lowest = std::min(lowest, run.v[s] / run.expected[s]);
+      highest = std::max(highest, run.v[s] / run.expected[s]);
+      seen_worst = std::max(seen_worst, std::abs(run.seen[s] - 1.0));
+      EXPECT_NEAR(run.seen[s], 1.0, 4e-3) << "variant " << variant << " step " << s;
     }
-    std::printf("  mean V / V_balance over the last 30 steps %.5f\n", mean);
-    EXPECT_NEAR(mean, 1.0, 0.05) << "variant " << variant;
+    std::printf("  V / V_balance over the last 30 steps: mean %.5f, per step %.5f to %.5f; worst |seen-slip drag / "
+                "drive - 1| %.1e\n",
+                mean, lowest, highest, seen_worst);
+    EXPECT_NEAR(mean, 1.0, variant == 1 ? 0.05 : 0.03) << "variant " << variant;
     EXPECT_TRUE(run.together);
     EXPECT_EQ(run.sideways, 0.0);
   }
@@ -274,11 +281,11 @@ TEST(FreeSetInAFluid, PorousSlabSinksAtTheTerminalVelocityOfItsGrainsDrag3D) {
 // (ii) A held load. With the load cancelling the buoyant weight, load = (rho_s - rho_f) V g, the plate
 // stays at rest in the fluid at rest: |V| below 1e-7 of its terminal velocity (7e-3 m/s) over 100 steps
 // (the P1 pressure holds the hydrostatic field exactly; what remains is the fluid's iterations'
-// tolerance, 1e-8 on the relative change of (u, p); measured 4e-9). Breaking it: with the fluid's pressure force left out of the set's motion it sinks at
-// its terminal velocity without buoyancy.
+// tolerance, 1e-8 on the relative change of (u, p); measured 4e-9). Breaking it: with the fluid's
+// pressure force left out of the set's motion it sinks at its terminal velocity without buoyancy.
 // (iii) Resting on a floor: the plate lying on a row of free disks (one under each of its own) on a wall
 // (a fixed body makes no contact with a wall), load 0, dt = 20 ms (a = dt sum beta / M = 15: the drag
-// much stiffer than one step), 20 steps: the wall carries the buoyant weight of both rows to 1e-6 (the
+// much stiffer than one step), 60 steps: the wall carries the buoyant weight of both rows to 1e-6 (the
 // contacts see the set's implicit drag, 1 / (M (1 + a)): without it the plate's part would be 1 / (1 + a)
 // of its weight, the drag at rest holding the rest; GrainSystem::driven_inverse_mass).
 TEST(FreeSetInAFluid, LoadHoldsThePlateAtRestAndAFloorCarriesItsBuoyantWeight) {
@@ -338,8 +345,8 @@ Vec<2> fluid_momentum_change(const mesh::Mesh<2>& m, double rho, const std::vect
 // set's, M (v^{n+1} - v^n), is the load's impulse dt L along the free axis y, to 1e-10 of dt |L| (the
 // fluid receives exactly the reaction of what the set received: the drag at u^{n+1}, the pressure force's
 // adjoint, and the set's backward-Euler part, CoupledStepper::give_backward_euler_impulse). dt = 10 ms,
-// a = dt sum beta / M = 7.5. Breaking it: without the set's backward-Euler part handed to the fluid the
-// balance misses dt sum beta (v^{n+1} - v^n), 0.88 of dt |L| in the first step.
+// a = dt sum beta / M = 9.18 (measured, first step). Breaking it: without the set's backward-Euler part
+// handed to the fluid the balance misses dt sum beta (v^{n+1} - v^n), up to 0.90 of dt |L| in a step.
 TEST(FreeSetInAFluid, FluidReceivesExactlyTheReactionOfTheSetsFluidForce) {
   const auto m = mesh::structured_box<2>(Vec<2>::Zero(), Vec<2>(W, W), {8, 8});
   fluid::Parameters<2> fp;
