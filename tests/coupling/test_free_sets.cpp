@@ -481,9 +481,9 @@ TEST(FreeSetInAFluid, OneGrainSetMovesAsAFreeGrain) {
 // (vii) The set's `mass` key in a fluid. The row of (ii) with mass = 3 x its grains' mass and the load that
 // balances that weight less the fluid's buoyancy on its grains, L = M g - rho_f V g (the fluid's force on a
 // grain at rest is its buoyancy: its volume, not the set's mass), with the stiff drag of dt = 20 ms
-// (a = dt sum beta / M ~ 5), 40 steps, staggered and predictor-corrector (the fluid started from its
-// hydrostatic pressure: from p = 0 the first predicted pressure is not yet hydrostatic and the set,
-// held explicitly against it, takes a kick of 1e-6 m/s before the corrector): the set stays at rest,
+// (a = dt sum beta / M = 6.9, measured), 40 steps, staggered and predictor-corrector (the fluid started
+// from its hydrostatic pressure: from p = 0 the predictor's first pressure is not yet hydrostatic and the
+// set moves at 3.4e-3 m/s in the first step, measured): the set stays at rest,
 // |V| < 1e-12 m/s (measured 8e-16 staggered, 1e-15 predictor-corrector; the terminal velocity without
 // the load is 7e-3 m/s). The held force's share theta a (M g + L) / (1 + theta a) and the implicit
 // factor a use the set's M, not its grains'. Breaking it: hold_driven_sets with the grains' mass (the

@@ -930,11 +930,12 @@ TEST(ChuteExample, SteadyFlowCarriesItsWeightOnTheBaseWithABagnoldProfile) {
 // with a load L = -0.22 N/m, released at the top of a 2 x 6 cm box of water (unresolved, h = 4 d) above a
 // lattice bed of 133 beads; the whole example (0.6 s, 300 steps, under a second of CPU). Checked:
 //  - it sinks from the first step until it lands, its bodies together (velocity_piston_y < 0);
-//  - at its terminal velocity (0.06-0.24 s: after some 10 relaxation times, and more than 10 mm = 2.5 h
-//    above the bed, whose porosity slows the water's escape below it: +6.5% at 0.276 s) the water's force
-//    on it balances its weight and the load, fluid_force_piston_y = M g - L, in every row to 5% (it
-//    fluctuates with the piston's position in the element layers: measured within 3.5%), and its speed
-//    is steady (within 5% of its mean there);
+//  - at its terminal velocity (0.06-0.24 s: after some 10 relaxation times, and before the bed's approach,
+//    from about 0.25 s, makes the force's swings with the element layers grow: +3.9% at 0.248 s, +6.5% at
+//    0.276 s; the piston slows from 0.30 s) the water's force on it balances its weight and the load,
+//    fluid_force_piston_y = M g - L, in every row to 5% (it fluctuates with the piston's position in the
+//    element layers: measured within 3.5%), and its speed is steady (within 5% of its mean there;
+//    measured 1.7%);
 //  - at rest on the bed (t >= 0.45 s) the water's force is its buoyancy rho_f V g (to 2e-3: the
 //    hydrostatic pressure gradient, P1-exact, and the bed's draining flow; measured 6e-4) and the bed's
 //    contacts carry its buoyant weight plus the load, force_piston_y = (M - rho_f V) g - L (2e-3;
