@@ -31,8 +31,8 @@ struct Plate {
   bool exact_momentum = false;
   double dt = 1e-3;
   int steps = 150;
-  bool floor = false;  // a row of free disks on a wall under the plate, touching it
-  int layers = 0;      // 0: the row of n_disks; else a slab of `layers` element layers, 4 disks per cell
+  bool floor = false;        // a row of free disks on a wall under the plate, touching it
+  int layers = 0;            // 0: the row of n_disks; else a slab of `layers` element layers, 4 disks per cell
   bool hydrostatic = false;  // start the fluid at rest from its hydrostatic pressure (else p = 0)
 };
 
@@ -203,9 +203,10 @@ TEST(FreeSetInAFluid, PorousPlateSinksAtTheTerminalVelocityOfItsGrainsDrag) {
       seen_worst = std::max(seen_worst, std::abs(run.seen[s] - 1.0));
       EXPECT_NEAR(run.seen[s], 1.0, 4e-3) << "variant " << variant << " step " << s;
     }
-    std::printf("  V / V_balance over the last 30 steps: mean %.5f, per step %.5f to %.5f; worst |seen-slip drag / "
-                "drive - 1| %.1e\n",
-                mean, lowest, highest, seen_worst);
+    std::printf(
+        "  V / V_balance over the last 30 steps: mean %.5f, per step %.5f to %.5f; worst |seen-slip drag / "
+        "drive - 1| %.1e\n",
+        mean, lowest, highest, seen_worst);
     EXPECT_NEAR(mean, 1.0, variant == 1 ? 0.05 : 0.03) << "variant " << variant;
     EXPECT_TRUE(run.together);
     EXPECT_EQ(run.sideways, 0.0);

@@ -629,6 +629,30 @@ tag = "piston"
   std::printf("[coupled free set] piston velocity at 0.08 s %.4e m/s, fluid force %.4e N/m\n", v.back(), f.back());
 }
 
+// A free set's grains must be unresolved (hold_driven_sets): a piston of three beads 6 mm wide in the
+// box's mesh of h = 4 mm (d / h = 1.5-1.7, the overlap porosity) is refused at the first step with an
+// error that names the [[grains]] entry and its tag as written in the case, the d / h, and what to do.
+TEST(CoupledRun, ResolvedGrainsInAFreeSetAreRefusedNamingTheirEntry) {
+  const std::string text = std::string(rain_2d) + R"(
+[[grains]]
+generator = "lattice"
+min = [0.0, 0.012]
+max = [0.02, 0.0181]
+radius = 3e-3
+fixed = true
+free = ["y"]
+tag = "piston"
+)";
+  const std::string path = write_case("free-fixed-set-resolved", text);
+  const std::string what = error_of([&] {
+    sim::run_case(sim::load_case(path, {"coupling.porosity=\"ocm\""}), quiet(scratch("free-fixed-set-resolved")));
+  });
+  for (const char* part : {"grains[1] (tag \"piston\")", "wider than the fluid's elements", "d / h = 1.",
+                           "elements at least as wide as its grains", "leave out its `free`"}) {
+    EXPECT_NE(what.find(part), std::string::npos) << part << " not in: " << what;
+  }
+}
+
 // A fixed set's tag that is also a fluid boundary's name would give two fluid_force_<name>_* columns of
 // one name in monitors.csv: refused at load, naming the key.
 TEST(CoupledRun, FixedSetTaggedAsAFluidBoundaryIsRefused) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <ctime>
 #include <numbers>
 #include <string>
@@ -1056,13 +1057,28 @@ void CoupledStepper<dim>::hold_driven_sets(double dt, double theta, CoupledRepor
     const auto tag = static_cast<unsigned char>(group + 1);
     for (std::size_t q = 0; q < force_.size(); ++q)
       if (bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag &&
-          (beta_resolved_[q] > 0.0 || shell_blend_[q] > 0.0 || shell_target_[q] > 0.0))
-        throw Error("grain " + std::to_string(q) + " of fixed group " + std::to_string(group) +
-                        ", a set with free axes, is wider than its elements or shell-sampled (d / h = " +
-                        std::to_string(2.0 * radius_[q] / element_size_[q]) + ")",
+          (beta_resolved_[q] > 0.0 || shell_blend_[q] > 0.0 || shell_target_[q] > 0.0)) {
+        const auto group_index = static_cast<std::size_t>(group);
+        const std::string name = group_index < fixed_set_names_.size() && !fixed_set_names_[group_index].empty()
+                                     ? fixed_set_names_[group_index]
+                                     : "fixed group " + std::to_string(group);
+        char figures[160];
+        std::snprintf(figures, sizeof figures, "d / h = %.3g (d = %.4g m, the element size h = %.4g m)",
+                      2.0 * radius_[q] / element_size_[q], 2.0 * radius_[q], element_size_[q]);
+        const bool resolved = beta_resolved_[q] > 0.0;
+        throw Error(name + ", a fixed set with free axes, has grains " +
+                        (resolved ? "wider than the fluid's elements" : "in the shell-sampled drag's range") + ": " +
+                        figures + " at its grain " + std::to_string(q) +
+                        " (the first): the set's motion is written for the drag law's force alone",
                     "fixed set with free axes in a fluid",
-                    "a free set's grains must be unresolved (d <= h, the drag law alone): use a coarser mesh, "
-                    "or impose the set's velocity on every axis");
+                    resolved ? "a free set's grains must be unresolved, d <= h: mesh the fluid with elements at "
+                               "least as wide as its grains where it moves (fluid.mesh, fluid.mesh_size_factor), or "
+                               "impose its velocity on every axis "
+                               "(leave out its `free`)"
+                             : "a free set's grains must use the drag law alone: set coupling.shell_sampled_drag = "
+                               "false, mesh the fluid with elements at least 3 d wide where it moves, or impose its "
+                               "velocity on every axis (leave out its `free`)");
+      }
     double mass = 0.0, beta = 0.0;
     int n_members = 0;
     for (std::size_t b = 0; b < g.n_bodies(); ++b)

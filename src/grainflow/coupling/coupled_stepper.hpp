@@ -400,6 +400,9 @@ class CoupledStepper {
   // its corrector's fluid step (at x*, towards the mid-step velocity), not the grains' trapezoidal mean.
   // Constant over the step, so it is its mean over the step. Empty when no body is fixed.
   const std::vector<Point>& fixed_fluid_force() const { return fixed_force_; }
+  // What an error calls fixed group k (a case's "grains[1] (tag \"piston\")"; coupled_run.cpp); empty or
+  // missing: "fixed group k".
+  void set_fixed_set_names(std::vector<std::string> names) { fixed_set_names_ = std::move(names); }
   const std::vector<Spin>& fixed_fluid_torque() const { return fixed_torque_; }
   // Weight of the drag law in the exchange (1: unresolved, d <= h; 0: resolved, d >= 3 h).
   const std::vector<double>& law_weight() const { return law_weight_; }
@@ -530,6 +533,7 @@ class CoupledStepper {
   // full weight), the weight reported (shell_law_weight), the law part of the default model's beta and
   // the velocity at the grain (its drag at u^n), the shell's pressure force.
   std::vector<double> shell_target_, shell_sigma_, default_law_beta_;
+  std::vector<std::string> fixed_set_names_;  // set_fixed_set_names
   // The total-force blend's share mu in the d/h ramps (1 where sigma_scale = 1, falling to 0 inside the
   // ramps, where the linear blend takes the rest) and that linear blend's shell weight (1 - mu) sigma_lin.
   std::vector<double> shell_mix_, shell_linear_;

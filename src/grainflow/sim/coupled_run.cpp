@@ -341,6 +341,18 @@ class CoupledRun final : public RunModel {
     // otherwise be refused.
     if (dim == 2) parameters.shell_sampled_drag = false;
     stepper_ = std::make_unique<coupling::CoupledStepper<dim>>(system_, fluid_->solver(), fluid_->mesh(), parameters);
+    // Its errors about a fixed set name the [[grains]] entry the user wrote: fixed group k is
+    // fixed_tags_[k]; a set with free axes is one entry of its own tag (Case::validate).
+    std::vector<std::string> names;
+    for (const auto& tag : fixed_tags_) {
+      std::string entry;
+      for (std::size_t i = 0; i < case_.grains.size(); ++i)
+        if (case_.grains[i].fixed && case_.fixed_set_tag(i) == tag) {
+          entry += (entry.empty() ? "grains[" : ", grains[") + std::to_string(i) + "]";
+        }
+      names.push_back(entry + " (tag \"" + tag + "\")");
+    }
+    stepper_->set_fixed_set_names(std::move(names));
   }
 
   void warn_clamps(int n, double largest, double t) {
