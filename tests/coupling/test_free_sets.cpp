@@ -27,6 +27,7 @@ namespace {
 struct Plate {
   double load = 0.0;  // the set's load along y [N/m]
   double mass = 0.0;  // the set's `mass` key (0: its grains' mass)
+  double density = 2500.0;  // the set's grains' [kg/m^3]
   CouplingScheme scheme = CouplingScheme::staggered;
   bool exact_momentum = false;
   double dt = 1e-3;
@@ -102,7 +103,7 @@ PlateRun run_plate(const Plate& c) {
   r = c.layers > 0 ? slab_radius : row_radius;
   if (c.layers == 0)
     for (int i = 0; i < n_disks; ++i) {
-      const int b = grains.add_grain(Vec<2>((i + 0.5) * W / n_disks, y_plate), r, rho_s, 0);
+      const int b = grains.add_grain(Vec<2>((i + 0.5) * W / n_disks, y_plate), r, c.density, 0);
       grains.set_fixed_group(b, 0);
     }
   else
@@ -296,6 +297,7 @@ TEST(FreeSetInAFluid, LoadHoldsThePlateAtRestAndAFloorCarriesItsBuoyantWeight) {
     Plate c;
     c.load = buoyant_weight();
     c.steps = 100;
+    c.hydrostatic = true;
     const PlateRun run = run_plate(c);
     double largest = 0.0;
     for (double v : run.v) largest = std::max(largest, std::abs(v));
@@ -425,58 +427,65 @@ TEST(FreeSetInAFluid, ResolvedGrainsInAFreeSetAreRefused) {
 // (vi) A one-grain set is a free grain. One disk (d = 0.3 mm, the row's) in a closed 1 x 3 cm box of the
 // water-like fluid, set moving at 2 mm/s along x: once as a fixed set free along x and y (load 0), once
 // left free; the same fluid, scheme and 64 grain sub-steps in both (min_substeps: the count follows the
-// speeds, which differ at round-off), coupling.implicit_pressure off (a free grain's implicit pressure
-// term, the added mass, is not given to a set). Then hold_driven_sets with one body and no load is
-// hold_forces' free grain: the held force (F - theta a m g) / (1 + theta a), the contacts' inverse mass
-// 1 / (m (1 + theta a)), the same theta in the predictor and the corrector. The velocities (both
-// components, 60 steps of 2 ms) agree to 1e-12 of the largest |v| at every step, staggered and
-// predictor-corrector (measured 1.3e-14: the same operations in another order). Breaking it: theta = 1
-// in hold_driven_sets (k = a) fails the predictor-corrector case (0.16); staggered has theta = 1 anyway.
+// speeds, which differ at round-off), coupling.implicit_pressure off and on. Then hold_driven_sets with
+// one body and no load is hold_forces' free grain: the held force (F - theta a m g) / (1 + theta a), the
+// contacts' inverse mass 1 / (m (1 + theta a)), the same theta in the predictor and the corrector; and
+// driven_set_pressure_coupling's kappa V_g V_set theta dt / (M (1 + theta a)) is the free grain's
+// V_g^2 theta dt / (m (1 + theta a)). The velocities (both components, 60 steps of 2 ms) agree to 1e-12
+// of the largest |v| at every step, staggered and predictor-corrector (measured 1.3e-14 without,
+// 2.0e-14 with implicit_pressure: the same operations in another order). Breaking it: theta = 1 in
+// hold_driven_sets (k = a) fails the predictor-corrector case (0.16); staggered has theta = 1 anyway;
+// without the set's kappa (driven_set_pressure_coupling) the implicit-pressure cases fail (1.3e-3,
+// 7.5e-4).
 TEST(FreeSetInAFluid, OneGrainSetMovesAsAFreeGrain) {
-  for (const auto scheme : {CouplingScheme::staggered, CouplingScheme::predictor_corrector}) {
-    std::vector<double> v[2];
-    for (int set = 0; set < 2; ++set) {
-      const auto m = mesh::structured_box<2>(Vec<2>::Zero(), Vec<2>(W, H), {8, 24});
-      fluid::Parameters<2> fp;
-      fp.density = rho_f;
-      fp.viscosity = mu;
-      fp.gravity = Vec<2>(0.0, -g);
-      fluid::Solver<2> fluid(m, fp);
-      for (const char* side : {"left", "right", "bottom", "top"}) fluid.set_wall(side);
-      grains::GrainSystem<2> grains;
-      grains.gravity = Vec<2>(0.0, -g);
-      grains.parameters.min_substeps = 64;
-      const int b = grains.add_grain(Vec<2>(0.37 * W, y_plate), row_radius, rho_s, 0);
-      if (set) {
-        grains.set_fixed_group(b, 0);
-        grains::GrainSystem<2>::FixedMotion motion;
-        motion.free[0] = motion.free[1] = true;
-        motion.velocity = Vec<2>(2e-3, 0.0);
-        grains.set_fixed_motion(0, motion);
+  for (const bool implicit_pressure : {false, true})
+    for (const auto scheme : {CouplingScheme::staggered, CouplingScheme::predictor_corrector}) {
+      std::vector<double> v[2];
+      for (int set = 0; set < 2; ++set) {
+        const auto m = mesh::structured_box<2>(Vec<2>::Zero(), Vec<2>(W, H), {8, 24});
+        fluid::Parameters<2> fp;
+        fp.density = rho_f;
+        fp.viscosity = mu;
+        fp.gravity = Vec<2>(0.0, -g);
+        fluid::Solver<2> fluid(m, fp);
+        for (const char* side : {"left", "right", "bottom", "top"}) fluid.set_wall(side);
+        grains::GrainSystem<2> grains;
+        grains.gravity = Vec<2>(0.0, -g);
+        grains.parameters.min_substeps = 64;
+        const int b = grains.add_grain(Vec<2>(0.37 * W, y_plate), row_radius, rho_s, 0);
+        if (set) {
+          grains.set_fixed_group(b, 0);
+          grains::GrainSystem<2>::FixedMotion motion;
+          motion.free[0] = motion.free[1] = true;
+          motion.velocity = Vec<2>(2e-3, 0.0);
+          grains.set_fixed_motion(0, motion);
+        }
+        grains.bodies.v[std::size_t(b)] = Vec<2>(2e-3, 0.0);
+        CoupledParameters cp;
+        cp.drag = DragLaw::di_felice;
+        cp.scheme = scheme;
+        cp.implicit_pressure = implicit_pressure;
+        CoupledStepper<2> stepper(grains, fluid, m, cp);
+        for (int s = 0; s < 60; ++s) {
+          const auto report = stepper.step(2e-3);
+          EXPECT_EQ(report.grains.n_substeps, 64);
+          v[set].push_back(grains.bodies.v[std::size_t(b)].x());
+          v[set].push_back(grains.bodies.v[std::size_t(b)].y());
+        }
       }
-      grains.bodies.v[std::size_t(b)] = Vec<2>(2e-3, 0.0);
-      CoupledParameters cp;
-      cp.drag = DragLaw::di_felice;
-      cp.scheme = scheme;
-      cp.implicit_pressure = false;
-      CoupledStepper<2> stepper(grains, fluid, m, cp);
-      for (int s = 0; s < 60; ++s) {
-        const auto report = stepper.step(2e-3);
-        EXPECT_EQ(report.grains.n_substeps, 64);
-        v[set].push_back(grains.bodies.v[std::size_t(b)].x());
-        v[set].push_back(grains.bodies.v[std::size_t(b)].y());
+      double worst = 0.0, largest = 0.0;
+      for (std::size_t k = 0; k < v[0].size(); ++k) {
+        worst = std::max(worst, std::abs(v[1][k] - v[0][k]));
+        largest = std::max(largest, std::abs(v[0][k]));
       }
+      std::printf(
+          "[free set, one grain] %s, implicit_pressure %d: worst |v_set - v_free| / max |v| = %.2e (max |v| "
+          "%.3e m/s)\n",
+          scheme == CouplingScheme::staggered ? "staggered" : "predictor-corrector", int(implicit_pressure),
+          worst / largest, largest);
+      EXPECT_GT(largest, 1e-3);
+      EXPECT_LT(worst, 1e-12 * largest);
     }
-    double worst = 0.0, largest = 0.0;
-    for (std::size_t k = 0; k < v[0].size(); ++k) {
-      worst = std::max(worst, std::abs(v[1][k] - v[0][k]));
-      largest = std::max(largest, std::abs(v[0][k]));
-    }
-    std::printf("[free set, one grain] %s: worst |v_set - v_free| / max |v| = %.2e (max |v| %.3e m/s)\n",
-                scheme == CouplingScheme::staggered ? "staggered" : "predictor-corrector", worst / largest, largest);
-    EXPECT_GT(largest, 1e-3);
-    EXPECT_LT(worst, 1e-12 * largest);
-  }
 }
 
 // (vii) The set's `mass` key in a fluid. The row of (ii) with mass = 3 x its grains' mass and the load that
@@ -495,7 +504,7 @@ TEST(FreeSetInAFluid, HeavierSetWithItsMassKeyIsHeldByItsLoad) {
     n_grains = n_disks;
     Plate c;
     c.scheme = scheme;
-    c.hydrostatic = scheme == CouplingScheme::predictor_corrector;
+    c.hydrostatic = true;
     c.mass = 3.0 * n_disks * rho_s * disk_area();
     c.load = c.mass * g - n_disks * rho_f * disk_area() * g;
     c.dt = 0.02;
@@ -506,5 +515,81 @@ TEST(FreeSetInAFluid, HeavierSetWithItsMassKeyIsHeldByItsLoad) {
     std::printf("[free set, mass key] %s: largest |V| = %.2e m/s\n",
                 scheme == CouplingScheme::staggered ? "staggered" : "predictor-corrector", largest);
     EXPECT_LT(largest, 1e-12);
+  }
+}
+
+// (viii) A light set. The porous piston of examples/porous-piston-2d in light grains: 19 disks of d = 1 mm
+// and 50 kg/m^3 (rho_f / rho_s = 20) in a row at y = 5.05 cm of a closed 2 x 6 cm box of water (mu =
+// 1e-3; mesh 5 x 15 cells, h = 4 mm), free along y, load 0, from the hydrostatic pressure: it rises under
+// its buoyancy. Its response to the pressure its motion raises is in the fluid solve as a free grain's
+// (CoupledStepper::driven_set_pressure_coupling, the added-mass term of coupling.implicit_pressure given
+// to the set as one body), so it moves as its 19 grains left free do, whose own added-mass terms hold
+// them: a damped swing over the first steps (0.19, 0.002, 0.083, 0.069 m/s staggered), settling to 0.073
+// m/s. Checked over 25 steps of 2 ms, staggered and predictor-corrector: the set's velocity is the free
+// grains' mean to 6% of its largest |v| (measured 3.1e-2 and 1.8e-2: the set's force is the sum of theirs
+// and its kappa a free grain's for a gradient uniform over the row; what remains is the grains not
+// being alike in the triangulation, and the swing's phase), and over the last 10 steps its velocity
+// changes by less than 5% of the free grains' from one step to the next (measured 2.4e-2 and 1.4e-2;
+// the free grains 1.8e-2 and 1.5e-2). Breaking it: without the set's kappa (its grains' kappa 0, as
+// before the review) the set zig-zags from step to step (staggered: 0.19, -0.02, 0.29, -0.06, 0.25 m/s;
+// the example's piston at 50 kg/m^3: between +0.24 and -0.08 m/s): fails (worst 1.05 and 3.1 of the
+// largest |v|; the swing 4.2 and 5.1).
+TEST(FreeSetInAFluid, LightSetMovesAsItsGrainsLeftFree) {
+  constexpr double light = 50.0, width = 0.02, height = 0.06, radius = 5e-4, y0 = 0.0505, step = 2e-3;
+  constexpr int n = 19, steps = 25;
+  for (const auto scheme : {CouplingScheme::staggered, CouplingScheme::predictor_corrector}) {
+    std::vector<double> v[2];
+    for (int set = 0; set < 2; ++set) {
+      const auto m = mesh::structured_box<2>(Vec<2>::Zero(), Vec<2>(width, height), {5, 15});
+      fluid::Parameters<2> fp;
+      fp.density = rho_f;
+      fp.viscosity = 1e-3;
+      fp.gravity = Vec<2>(0.0, -g);
+      fluid::Solver<2> fluid(m, fp);
+      for (const char* side : {"left", "right", "bottom", "top"}) fluid.set_wall(side);
+      std::vector<double> p(static_cast<std::size_t>(m.n_nodes()));
+      for (int i = 0; i < m.n_nodes(); ++i) p[std::size_t(i)] = rho_f * g * (height - m.nodes()[std::size_t(i)].y());
+      fluid.set_state(std::vector<double>(2 * p.size(), 0.0), p);
+      grains::GrainSystem<2> grains;
+      grains.gravity = Vec<2>(0.0, -g);
+      for (int i = 0; i < n; ++i) {
+        const int b = grains.add_grain(Vec<2>((i + 0.5) * width / n, y0), radius, light, 0);
+        if (set) grains.set_fixed_group(b, 0);
+      }
+      if (set) {
+        grains::GrainSystem<2>::FixedMotion motion;
+        motion.free[1] = true;
+        grains.set_fixed_motion(0, motion);
+      }
+      CoupledParameters cp;
+      cp.drag = DragLaw::di_felice;
+      cp.scheme = scheme;
+      CoupledStepper<2> stepper(grains, fluid, m, cp);
+      for (int s = 0; s < steps; ++s) {
+        EXPECT_EQ(stepper.step(step).n_outside_mesh, 0);
+        double mean = 0.0;
+        for (int b = 0; b < n; ++b) mean += grains.bodies.v[std::size_t(b)].y() / n;
+        v[set].push_back(mean);
+      }
+    }
+    double largest = 0.0, worst = 0.0;
+    for (int s = 0; s < steps; ++s) {
+      largest = std::max(largest, std::abs(v[0][std::size_t(s)]));
+      worst = std::max(worst, std::abs(v[1][std::size_t(s)] - v[0][std::size_t(s)]));
+    }
+    // The step-to-step swing over the last 10 steps, set and free grains, against the free grains' mean
+    double swing[2] = {0.0, 0.0};
+    for (int set = 0; set < 2; ++set)
+      for (std::size_t s = steps - 10; s < std::size_t(steps); ++s)
+        swing[set] = std::max(swing[set], std::abs(v[set][s] - v[set][s - 1]) / std::abs(v[0].back()));
+    std::printf("[free set, light] %s: set", scheme == CouplingScheme::staggered ? "staggered" : "predictor-corrector");
+    for (std::size_t s = 0; s < 6; ++s) std::printf(" %.4f", v[1][s]);
+    std::printf(" ... %.4f; free", v[1].back());
+    for (std::size_t s = 0; s < 6; ++s) std::printf(" %.4f", v[0][s]);
+    std::printf(" ... %.4f m/s;\n  worst |v_set - v_free| / max |v_free| %.2e; largest step-to-step change over the "
+                "last 10 steps / |v_free|: set %.2e, free %.2e\n",
+                v[0].back(), worst / largest, swing[1], swing[0]);
+    EXPECT_LT(worst, 0.06 * largest);
+    EXPECT_LT(swing[1], 0.05);
   }
 }

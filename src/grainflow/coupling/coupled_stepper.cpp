@@ -828,10 +828,50 @@ void CoupledStepper<dim>::pressure_coupling_step(double dt, double theta) {
     const double weight = law_weight_[q] - shell_blend_[q];
     kappa_grain_[q] = weight * volume_[q] * volume_[q] * theta * dt * inverse_mass / (1.0 + theta * a);
   }
+  driven_set_pressure_coupling(dt, theta);
   scatter<1>(kappa_grain_.data(), nullptr, kappa_);
   smooth(kappa_, 1);  // with the solid flux it corrects
   for (double& k : kappa_) k = std::max(k, 0.0);  // the locator's -1e-16 weights (drag_step)
   fluid_->set_pressure_coupling(kappa_);
+}
+
+// A fixed set with free axes moves as ONE body (hold_driven_sets): its velocity at the end of the step
+// holds theta dt F_p / (M (1 + theta a)), F_p = -sum_q V_q grad p over its grains, a = dt sum beta / M.
+// Grain g's solid flux V_g v / V_i then responds to the pressure change with V_g theta dt / (M (1 +
+// theta a)) sum_q V_q grad(dp)(x_q): not nodal (every grain of the set answers to the gradient at all
+// of them). The nodal kappa takes its value for a gradient uniform over the set, the mode of the set
+// moving the fluid as a whole (a piston pushing the water): kappa_g = V_g V_set theta dt / (M (1 +
+// theta a)), V_set = sum_q V_q (weighted as a free grain's: the law's weight; a set's grains are
+// unresolved, so 1). For one grain it is the free grain's term; for n equal grains each gets a free
+// grain's with the set's a. Two approximations, both in the direction of more response than the set
+// has (which damps, as the contacts left out for free grains do; the term vanishes when p is steady):
+// gradients that vary over the set (it answers to their mean only), and kappa is a scalar, so the
+// set's imposed axes get the response too.
+template <int dim>
+void CoupledStepper<dim>::driven_set_pressure_coupling(double dt, double theta) {
+  const auto& g = *grains_;
+  const int n_groups = g.n_fixed_groups();
+  for (int group = 0; group < n_groups; ++group) {
+    const auto* motion = g.fixed_motion(group);
+    if (!motion || !motion->any_free()) continue;
+    const auto tag = static_cast<unsigned char>(group + 1);
+    double mass = 0.0, beta = 0.0, volume = 0.0;
+    for (std::size_t b = 0; b < g.n_bodies(); ++b)
+      if (g.bodies.fixed[b] == tag) {
+        mass += g.mass(static_cast<int>(b));
+        beta += beta_body_[b];
+      }
+    if (motion->mass > 0.0) mass = motion->mass;
+    if (!(mass > 0.0)) continue;
+    for (std::size_t q = 0; q < kappa_grain_.size(); ++q)
+      if (g.bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag)
+        volume += (law_weight_[q] - shell_blend_[q]) * volume_[q];
+    const double a = parameters_.implicit_grain_drag ? dt * beta / mass : 0.0;
+    const double response = volume * theta * dt / (mass * (1.0 + theta * a));
+    for (std::size_t q = 0; q < kappa_grain_.size(); ++q)
+      if (g.bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag)
+        kappa_grain_[q] = (law_weight_[q] - shell_blend_[q]) * volume_[q] * response;
+  }
 }
 
 template <int dim>

@@ -466,6 +466,8 @@ class CoupledStepper {
   void hold_forces(double dt, double theta, const std::vector<Point>& centres, CoupledReport& report);
   // The held force and implicit factor of the fixed sets with free axes (hold_forces' last stage).
   void hold_driven_sets(double dt, double theta, CoupledReport& report);
+  // kappa_grain_ of the grains of fixed sets with free axes (pressure_coupling_step's last stage).
+  void driven_set_pressure_coupling(double dt, double theta);
   // fixed_force_ and fixed_torque_ per fixed group from force_ and torque_, lever arms from `centres`
   // (the bodies' centres at the same time).
   void sum_fixed_sets(const std::vector<Point>& centres);
