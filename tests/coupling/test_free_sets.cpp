@@ -281,8 +281,9 @@ TEST(FreeSetInAFluid, PorousSlabSinksAtTheTerminalVelocityOfItsGrainsDrag3D) {
 }
 
 // (ii) A held load. With the load cancelling the buoyant weight, load = (rho_s - rho_f) V g, the plate
-// stays at rest in the fluid at rest: |V| below 1e-7 of its terminal velocity (7e-3 m/s) over 100 steps
-// (the P1 pressure holds the hydrostatic field exactly; what remains is the fluid's iterations'
+// stays at rest in the fluid at rest (from its hydrostatic pressure: from p = 0 the added-mass term,
+// which takes the pressure change for the set's doing, moves it at up to 1.4e-2 V_t): |V| below 1e-7 of
+// its terminal velocity (7e-3 m/s) over 100 steps (the P1 pressure holds the hydrostatic field exactly; what remains is the fluid's iterations'
 // tolerance, 1e-8 on the relative change of (u, p); measured 4e-9). Breaking it: with the fluid's
 // pressure force left out of the set's motion it sinks at its terminal velocity without buoyancy.
 // (iii) Resting on a floor: the plate lying on a row of free disks (one under each of its own) on a wall

@@ -934,7 +934,7 @@ TEST(ChuteExample, SteadyFlowCarriesItsWeightOnTheBaseWithABagnoldProfile) {
 //    from about 0.25 s, makes the force's swings with the element layers grow: +3.9% at 0.248 s, +6.5% at
 //    0.276 s; the piston slows from 0.30 s) the water's force on it balances its weight and the load,
 //    fluid_force_piston_y = M g - L, in every row to 5% (it fluctuates with the piston's position in the
-//    element layers: measured within 3.5%), and its speed is steady (within 5% of its mean there;
+//    element layers: measured within 3.6%), and its speed is steady (within 5% of its mean there;
 //    measured 1.7%);
 //  - at rest on the bed (t >= 0.45 s) the water's force is its buoyancy rho_f V g (to 2e-3: the
 //    hydrostatic pressure gradient, P1-exact, and the bed's draining flow; measured 6e-4) and the bed's

@@ -68,7 +68,8 @@
 // the end of the step holds theta dt F_p / (m (1 + theta a)) (theta = 1 staggered, 1/2 in the
 // corrector), so the solid flux given to the fluid is phi v - kappa grad(p^{n+1} - p^n) with the nodal
 // kappa_i = sum_g lambda_i(x_g) V_g^2 theta dt / (m_g (1 + theta a_g) V_i) [m^3 s/kg] (same P1 weights
-// and lumped volume as the drag; fixed bodies 0), i.e. fluid::Solver::set_pressure_coupling, which
+// and lumped volume as the drag; fixed bodies 0, a set with free axes as one body:
+// driven_set_pressure_coupling), i.e. fluid::Solver::set_pressure_coupling, which
 // adds (grad q, kappa grad(p^{n+1} - p^n)) to the continuity rows (zero normal correction flux:
 // grains do not cross walls). A bed at rest under hydrostatic pressure is left exactly as it is (the
 // term vanishes when p does not change). The grains still get F_p = -V grad p^{n+1} in (d). What it
