@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <ctime>
 #include <numbers>
 #include <string>
@@ -827,10 +828,50 @@ void CoupledStepper<dim>::pressure_coupling_step(double dt, double theta) {
     const double weight = law_weight_[q] - shell_blend_[q];
     kappa_grain_[q] = weight * volume_[q] * volume_[q] * theta * dt * inverse_mass / (1.0 + theta * a);
   }
+  driven_set_pressure_coupling(dt, theta);
   scatter<1>(kappa_grain_.data(), nullptr, kappa_);
   smooth(kappa_, 1);  // with the solid flux it corrects
   for (double& k : kappa_) k = std::max(k, 0.0);  // the locator's -1e-16 weights (drag_step)
   fluid_->set_pressure_coupling(kappa_);
+}
+
+// A fixed set with free axes moves as ONE body (hold_driven_sets): its velocity at the end of the step
+// holds theta dt F_p / (M (1 + theta a)), F_p = -sum_q V_q grad p over its grains, a = dt sum beta / M.
+// Grain g's solid flux V_g v / V_i then responds to the pressure change with V_g theta dt / (M (1 +
+// theta a)) sum_q V_q grad(dp)(x_q): not nodal (every grain of the set answers to the gradient at all
+// of them). The nodal kappa takes its value for a gradient uniform over the set, the mode of the set
+// moving the fluid as a whole (a piston pushing the water): kappa_g = V_g V_set theta dt / (M (1 +
+// theta a)), V_set = sum_q V_q (weighted as a free grain's: the law's weight; a set's grains are
+// unresolved, so 1). For one grain it is the free grain's term; for n equal grains each gets a free
+// grain's with the set's a. Two approximations, both in the direction of more response than the set
+// has (which damps, as the contacts left out for free grains do; the term vanishes when p is steady):
+// gradients that vary over the set (it answers to their mean only), and kappa is a scalar, so the
+// set's imposed axes get the response too.
+template <int dim>
+void CoupledStepper<dim>::driven_set_pressure_coupling(double dt, double theta) {
+  const auto& g = *grains_;
+  const int n_groups = g.n_fixed_groups();
+  for (int group = 0; group < n_groups; ++group) {
+    const auto* motion = g.fixed_motion(group);
+    if (!motion || !motion->any_free()) continue;
+    const auto tag = static_cast<unsigned char>(group + 1);
+    double mass = 0.0, beta = 0.0, volume = 0.0;
+    for (std::size_t b = 0; b < g.n_bodies(); ++b)
+      if (g.bodies.fixed[b] == tag) {
+        mass += g.mass(static_cast<int>(b));
+        beta += beta_body_[b];
+      }
+    if (motion->mass > 0.0) mass = motion->mass;
+    if (!(mass > 0.0)) continue;
+    for (std::size_t q = 0; q < kappa_grain_.size(); ++q)
+      if (g.bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag)
+        volume += (law_weight_[q] - shell_blend_[q]) * volume_[q];
+    const double a = parameters_.implicit_grain_drag ? dt * beta / mass : 0.0;
+    const double response = volume * theta * dt / (mass * (1.0 + theta * a));
+    for (std::size_t q = 0; q < kappa_grain_.size(); ++q)
+      if (g.bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag)
+        kappa_grain_[q] = (law_weight_[q] - shell_blend_[q]) * volume_[q] * response;
+  }
 }
 
 template <int dim>
@@ -1033,6 +1074,77 @@ void CoupledStepper<dim>::hold_forces(double dt, double theta, const std::vector
       bodies.torque[b] /= (1.0 + theta * (a + a_rotation));
     }
   }
+  hold_driven_sets(dt, theta, report);
+}
+
+template <int dim>
+void CoupledStepper<dim>::hold_driven_sets(double dt, double theta, CoupledReport& report) {
+  // Fixed sets with free axes (GrainSystem::set_fixed_motion; docs/coupling.md, "Free sets in a fluid"):
+  // along its free axes the set is ONE body of mass M under M g, its load L, its contacts and the fluid's
+  // force F = sum_q (F_p,q + beta_q (u_q - v^n)) on its grains (force_, as for a free body: the drag
+  // at the set's velocity v^n, which every grain of it has). The drag is implicit as a free body's with
+  // a = dt sum_q beta_q / M over its grains: M (1 + theta a)(v^{n+1} - v^n) = dt (M g + L + F) + sum R,
+  // i.e. the held force (F - theta a (M g + L)) / (1 + theta a) over its bodies (GrainSystem sums
+  // them with L) and the contacts' inverse mass 1 / (M (1 + theta a)) (implicit_drag_factor of its
+  // bodies). The imposed axes ignore both. Resolved and shell-sampled grains are refused: their
+  // penalisation's added mass and the shell law's blend are written for free bodies only.
+  auto& g = *grains_;
+  auto& bodies = g.bodies;
+  const int n_groups = g.n_fixed_groups();
+  for (int group = 0; group < n_groups; ++group) {
+    const auto* motion = g.fixed_motion(group);
+    if (!motion || !motion->any_free()) continue;
+    const auto tag = static_cast<unsigned char>(group + 1);
+    for (std::size_t q = 0; q < force_.size(); ++q)
+      if (bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag &&
+          (beta_resolved_[q] > 0.0 || shell_blend_[q] > 0.0 || shell_target_[q] > 0.0)) {
+        const auto group_index = static_cast<std::size_t>(group);
+        const std::string name = group_index < fixed_set_names_.size() && !fixed_set_names_[group_index].empty()
+                                     ? fixed_set_names_[group_index]
+                                     : "fixed group " + std::to_string(group);
+        char figures[160];
+        std::snprintf(figures, sizeof figures, "d / h = %.3g (d = %.4g m, the element size h = %.4g m)",
+                      2.0 * radius_[q] / element_size_[q], 2.0 * radius_[q], element_size_[q]);
+        const bool resolved = beta_resolved_[q] > 0.0;
+        throw Error(name + ", a fixed set with free axes, has grains " +
+                        (resolved ? "wider than the fluid's elements" : "in the shell-sampled drag's range") + ": " +
+                        figures + " at its grain " + std::to_string(q) +
+                        " (the first): the set's motion is written for the drag law's force alone",
+                    "fixed set with free axes in a fluid",
+                    resolved ? "a free set's grains must be unresolved, d <= h: mesh the fluid with elements at "
+                               "least as wide as its grains where it moves (fluid.mesh, fluid.mesh_size_factor), or "
+                               "impose its velocity on every axis "
+                               "(leave out its `free`)"
+                             : "a free set's grains must use the drag law alone: set coupling.shell_sampled_drag = "
+                               "false, mesh the fluid with elements at least 3 d wide where it moves, or impose its "
+                               "velocity on every axis (leave out its `free`)");
+      }
+    double mass = 0.0, beta = 0.0;
+    int n_members = 0;
+    for (std::size_t b = 0; b < g.n_bodies(); ++b)
+      if (bodies.fixed[b] == tag) {
+        mass += g.mass(static_cast<int>(b));
+        beta += beta_body_[b];
+        ++n_members;
+      }
+    if (motion->mass > 0.0) mass = motion->mass;
+    if (!(mass > 0.0)) continue;  // GrainSystem::step refuses it
+    const double a = dt * beta / mass;
+    report.max_implicit_factor = std::max(report.max_implicit_factor, a);
+    for (std::size_t b = 0; b < g.n_bodies(); ++b)
+      if (bodies.fixed[b] == tag) {
+        implicit_factor_[b] = a;  // the set counted once (n_explicit_unstable): on its first body
+        break;
+      }
+    if (!parameters_.implicit_grain_drag || a == 0.0) continue;
+    const double k = theta * a;
+    const Point share = k * (mass * g.gravity + motion->load) / n_members;
+    for (std::size_t b = 0; b < g.n_bodies(); ++b)
+      if (bodies.fixed[b] == tag) {
+        bodies.force[b] = (bodies.force[b] - share) / (1.0 + k);
+        g.implicit_drag_factor[b] = k;
+      }
+  }
 }
 
 template <int dim>
@@ -1129,8 +1241,15 @@ void CoupledStepper<dim>::give_backward_euler_impulse(double dt) {
     if (beta_resolved_[q] > 0.0 || shell_blend_[q] > 0.0 || shell_target_[q] > 0.0 || beta_stiff_[q] == 0.0)
       continue;
     const auto b = static_cast<std::size_t>(g.particles.body[q]);
-    if (g.bodies.fixed[b]) continue;
-    const Point impulse = dt * beta_stiff_[q] * (g.bodies.v[b] - body_velocity_start_[b]);
+    Point change = g.bodies.v[b] - body_velocity_start_[b];
+    if (g.bodies.fixed[b]) {
+      // A set with free axes (hold_driven_sets): its backward Euler along them; fixed axes have none.
+      const auto* motion = g.fixed_motion(g.bodies.fixed[b] - 1);
+      if (!motion || !motion->any_free()) continue;
+      for (int c = 0; c < dim; ++c)
+        if (!motion->free[static_cast<std::size_t>(c)]) change[c] = 0.0;
+    }
+    const Point impulse = dt * beta_stiff_[q] * change;
     for (int k = share_offsets_[q]; k < share_offsets_[q + 1]; ++k) {
       const auto i = static_cast<std::size_t>(share_node_[static_cast<std::size_t>(k)]);
       for (std::size_t c = 0; c < dim; ++c)

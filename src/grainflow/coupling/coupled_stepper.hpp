@@ -68,7 +68,8 @@
 // the end of the step holds theta dt F_p / (m (1 + theta a)) (theta = 1 staggered, 1/2 in the
 // corrector), so the solid flux given to the fluid is phi v - kappa grad(p^{n+1} - p^n) with the nodal
 // kappa_i = sum_g lambda_i(x_g) V_g^2 theta dt / (m_g (1 + theta a_g) V_i) [m^3 s/kg] (same P1 weights
-// and lumped volume as the drag; fixed bodies 0), i.e. fluid::Solver::set_pressure_coupling, which
+// and lumped volume as the drag; fixed bodies 0, a set with free axes as one body:
+// driven_set_pressure_coupling), i.e. fluid::Solver::set_pressure_coupling, which
 // adds (grad q, kappa grad(p^{n+1} - p^n)) to the continuity rows (zero normal correction flux:
 // grains do not cross walls). A bed at rest under hydrostatic pressure is left exactly as it is (the
 // term vanishes when p does not change). The grains still get F_p = -V grad p^{n+1} in (d). What it
@@ -400,6 +401,9 @@ class CoupledStepper {
   // its corrector's fluid step (at x*, towards the mid-step velocity), not the grains' trapezoidal mean.
   // Constant over the step, so it is its mean over the step. Empty when no body is fixed.
   const std::vector<Point>& fixed_fluid_force() const { return fixed_force_; }
+  // What an error calls fixed group k (a case's "grains[1] (tag \"piston\")"; coupled_run.cpp); empty or
+  // missing: "fixed group k".
+  void set_fixed_set_names(std::vector<std::string> names) { fixed_set_names_ = std::move(names); }
   const std::vector<Spin>& fixed_fluid_torque() const { return fixed_torque_; }
   // Weight of the drag law in the exchange (1: unresolved, d <= h; 0: resolved, d >= 3 h).
   const std::vector<double>& law_weight() const { return law_weight_; }
@@ -461,6 +465,10 @@ class CoupledStepper {
   // bodies.force / torque from the per-grain force_ (drag evaluated with v^n) and beta_, with the
   // drag implicit with weight theta (1: backward Euler, 1/2: trapezoidal); lever arms from `centres`.
   void hold_forces(double dt, double theta, const std::vector<Point>& centres, CoupledReport& report);
+  // The held force and implicit factor of the fixed sets with free axes (hold_forces' last stage).
+  void hold_driven_sets(double dt, double theta, CoupledReport& report);
+  // kappa_grain_ of the grains of fixed sets with free axes (pressure_coupling_step's last stage).
+  void driven_set_pressure_coupling(double dt, double theta);
   // fixed_force_ and fixed_torque_ per fixed group from force_ and torque_, lever arms from `centres`
   // (the bodies' centres at the same time).
   void sum_fixed_sets(const std::vector<Point>& centres);
@@ -528,6 +536,7 @@ class CoupledStepper {
   // full weight), the weight reported (shell_law_weight), the law part of the default model's beta and
   // the velocity at the grain (its drag at u^n), the shell's pressure force.
   std::vector<double> shell_target_, shell_sigma_, default_law_beta_;
+  std::vector<std::string> fixed_set_names_;  // set_fixed_set_names
   // The total-force blend's share mu in the d/h ramps (1 where sigma_scale = 1, falling to 0 inside the
   // ramps, where the linear blend takes the rest) and that linear blend's shell weight (1 - mu) sigma_lin.
   std::vector<double> shell_mix_, shell_linear_;

@@ -190,7 +190,8 @@ void GrainSetCase::describe(config::Visitor& v) {
   check_motion_window(v, motion_start, motion_end);
   v.value("free", free,
           {.doc = "fixed sets: the axes (\"x\", \"y\", \"z\") along which the set's velocity is not imposed: it "
-                  "moves along them as ONE rigid body of mass `mass`, under gravity, `load` and its contacts, "
+                  "moves along them as ONE rigid body of mass `mass`, under gravity, `load`, its contacts and "
+                  "(coupled) the fluid's force on its grains, "
                   "solved with the contacts (implicit), without rotation; along the other axes it moves with "
                   "velocity (a shear-cell plate at imposed pressure: free = [\"y\"]; a piston); `velocity`'s "
                   "free components are its initial velocity; monitors.csv reports position_<tag>_<axis> and "
@@ -459,10 +460,6 @@ void Case::validate() const {
                                        "]'s: a set with free axes moves as one body of its own",
                  "give the set with free axes a tag no other set has (or load its grains as one set: generator = "
                  "\"csv\")");
-        if (fluid.enabled())
-          fail(*this, k + "free", "is given in a coupled case (fluid.mesh)",
-               "a set with free axes does not take the fluid's force on its grains into its motion (not "
-               "supported yet): impose its velocity on every axis, or run it without fluid");
         bool rolling = contact.rolling_friction > 0;
         for (const auto& f : friction) rolling = rolling || f.rolling_friction > 0;
         if (rolling)
