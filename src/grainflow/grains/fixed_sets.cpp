@@ -14,7 +14,10 @@
 // velocity is copied to the set's other bodies, so they move together bit for bit.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
+
+#include <Eigen/Geometry>
 
 #include "grainflow/core/error.hpp"
 #include "grainflow/grains/grain_system.hpp"
@@ -24,6 +27,14 @@ namespace grainflow::grains {
 
 namespace {
 const char* axis_name(int k) { return k == 0 ? "x" : k == 1 ? "y" : "z"; }
+
+// the unit spin of a freely rotating set's axis (2D: z)
+template <class Motion>
+auto rotation_axis_of(const Motion& m) {
+  auto n = decltype(m.angular_velocity)::Zero().eval();
+  n[n.size() == 1 ? 0 : m.rotation_axis] = 1.0;
+  return n;
+}
 }  // namespace
 
 template <int dim>
@@ -39,12 +50,32 @@ void GrainSystem<dim>::set_fixed_motion(int group, const FixedMotion& motion) {
                 "give the set's mass in kg (kg/m in 2D), or 0 for the sum of its grains' masses");
   if (!(motion.end > motion.start))
     throw Error("the motion's end is not after its start", where, "give motion_end > motion_start");
-  if (motion.any_free() && motion.angular_velocity != Spin::Zero())
+  if (motion.any_free() && !motion.free_rotation && motion.angular_velocity != Spin::Zero())
     throw Error("a set with free axes has an angular velocity", where,
                 "a set with free axes moves as one body without rotation: remove its angular_velocity");
-  if (!motion.any_free() && (motion.load != Vec::Zero() || motion.mass != 0.0))
+  if (!motion.driven() && (motion.load != Vec::Zero() || motion.mass != 0.0))
     throw Error("a load or a mass is given to a set with no free axis", where,
                 "give the axes along which the set is free (free), or remove load and mass");
+  if (!motion.free_rotation && (motion.has_pivot || motion.torque != 0.0 || motion.inertia != 0.0))
+    throw Error("a pivot, a torque or an inertia is given to a set without free rotation", where,
+                "set free_rotation, or remove pivot, torque and inertia");
+  if (motion.free_rotation) {
+    if (!(motion.inertia >= 0.0) || !std::isfinite(motion.inertia))
+      throw Error("inertia " + std::to_string(motion.inertia) + " is not >= 0", where,
+                  "give the set's moment of inertia about its axis, or 0 for its bodies'");
+    if (!std::isfinite(motion.torque)) throw Error("the torque is not finite", where, "give a torque in N m");
+    if (dim == 3 && (motion.rotation_axis < 0 || motion.rotation_axis > 2))
+      throw Error("rotation axis " + std::to_string(motion.rotation_axis) + " is not 0, 1 or 2", where,
+                  "give the axis as x, y or z");
+    const Spin n = rotation_axis_of(motion);
+    if (motion.angular_velocity != Spin(motion.angular_velocity.dot(n) * n))
+      throw Error("the angular velocity of a freely rotating set is not along its axis", where,
+                  "give only the component along the rotation axis (its initial angular velocity)");
+    if (motion.has_pivot && (motion.any_free() || motion.velocity != Vec::Zero()))
+      throw Error("a set rotating about a pivot has free axes or a velocity", where,
+                  "a pivot (a hinge) does not move: remove free and velocity, or the pivot to turn about "
+                  "the centre of mass");
+  }
   if (fixed_motion_.size() <= std::size_t(group)) {
     fixed_motion_.resize(std::size_t(group) + 1);
     fixed_motion_set_.resize(std::size_t(group) + 1, 0);
@@ -66,6 +97,13 @@ void GrainSystem<dim>::check_fixed_motions(const PeriodicBox<dim>& box) const {
                     std::string("a set free along a periodic axis is not supported (its bodies wrap one by one): "
                                 "impose its velocity along ") +
                         axis_name(k) + ", or make the box not periodic along it");
+    if (fixed_motion_[g].free_rotation)
+      for (int k = 0; k < dim; ++k)
+        if (box.axis[k] && (dim == 2 || k != fixed_motion_[g].rotation_axis))
+          throw Error(std::string("the set rotates freely in a plane holding the periodic axis ") + axis_name(k),
+                      "fixed group " + std::to_string(g),
+                      "a freely rotating set in a periodic box is not supported (its bodies wrap one by one): "
+                      "make the box not periodic across its plane of rotation");
   }
 }
 
@@ -74,7 +112,7 @@ void GrainSystem<dim>::update_driven_sets() {
   driven_sets_.clear();
   driven_of_body_.assign(bodies.size(), -1);
   for (std::size_t g = 0; g < fixed_motion_.size(); ++g) {
-    if (!fixed_motion_set_[g] || !fixed_motion_[g].any_free()) continue;
+    if (!fixed_motion_set_[g] || !fixed_motion_[g].driven()) continue;
     DrivenSet d;
     d.group = int(g);
     double mass = 0.0;
@@ -89,6 +127,11 @@ void GrainSystem<dim>::update_driven_sets() {
       throw Error("the set's mass is 0", "fixed group " + std::to_string(g), "give its mass (mass)");
     d.inverse_mass = 1.0 / mass;
     for (int k = 0; k < dim; ++k) d.free_mask[k] = fixed_motion_[g].free[k] ? 1.0 : 0.0;
+    if (fixed_motion_[g].free_rotation) {
+      d.rotates = true;
+      d.axis = rotation_axis_of(fixed_motion_[g]);
+      measure_rotating_set(d);  // refuses a set with no inertia
+    }
     driven_sets_.push_back(std::move(d));
   }
 }
@@ -104,9 +147,93 @@ typename GrainSystem<dim>::Vec GrainSystem<dim>::fixed_set_position(int group) c
 
 template <int dim>
 typename GrainSystem<dim>::Vec GrainSystem<dim>::fixed_set_velocity(int group) const {
+  const FixedMotion* const m = fixed_motion(group);
+  if (m && m->free_rotation && !m->has_pivot) {  // the centre of mass's: the mass-weighted mean
+    Vec mv = Vec::Zero();
+    double mass = 0.0;
+    for (std::size_t b = 0; b < bodies.size(); ++b)
+      if (bodies.fixed[b] == group + 1) {
+        const double mb = bodies.inverse_mass[b] > 0.0 ? 1.0 / bodies.inverse_mass[b] : 0.0;
+        mv += mb * bodies.v[b];
+        mass += mb;
+      }
+    return mass > 0.0 ? Vec(mv / mass) : Vec::Zero();
+  }
+  if (m && m->has_pivot) return Vec::Zero();
   for (std::size_t b = 0; b < bodies.size(); ++b)
     if (bodies.fixed[b] == group + 1) return bodies.v[b];
   return Vec::Zero();
+}
+
+template <int dim>
+double GrainSystem<dim>::fixed_set_angular_velocity(int group) const {
+  const FixedMotion* const m = fixed_motion(group);
+  if (!m || !m->free_rotation) return 0.0;
+  for (std::size_t b = 0; b < bodies.size(); ++b)
+    if (bodies.fixed[b] == group + 1) return bodies.omega[b].dot(rotation_axis_of(*m));
+  return 0.0;
+}
+
+template <int dim>
+double GrainSystem<dim>::fixed_set_angle(int group) const {
+  const FixedMotion* const m = fixed_motion(group);
+  if (!m || !m->free_rotation) return 0.0;
+  for (std::size_t b = 0; b < bodies.size(); ++b)
+    if (bodies.fixed[b] == group + 1) {
+      if constexpr (dim == 2) {
+        return bodies.q[b];
+      } else {
+        const Eigen::Quaterniond& q = bodies.q[b];
+        return 2.0 * std::atan2(q.vec()[m->rotation_axis], q.w());
+      }
+    }
+  return 0.0;
+}
+
+// The rotation's centre (the pivot, or the mass-weighted mean of the bodies' centres), the mass
+// centre, the moment of inertia about the axis through the centre (the motion's, or the sum of each
+// body's own about its centre plus m |r_perp|^2) and the set's extent about the centre, max |r| +
+// extent, from the bodies' present positions and orientations: a function of the state only, so a
+// restarted run recomputes the same values.
+template <int dim>
+void GrainSystem<dim>::measure_rotating_set(DrivenSet& d) const {
+  const FixedMotion& m = fixed_motion_[std::size_t(d.group)];
+  double mass = 0.0;
+  Vec mx = Vec::Zero();
+  for (const int b : d.members) {
+    const double mb = bodies.inverse_mass[std::size_t(b)] > 0.0 ? 1.0 / bodies.inverse_mass[std::size_t(b)] : 0.0;
+    mx += mb * bodies.x[std::size_t(b)];
+    mass += mb;
+  }
+  if (!(mass > 0.0))
+    throw Error("the set's grains have no mass", "fixed group " + std::to_string(d.group),
+                "a freely rotating set needs grains with a density");
+  d.mass_centre = mx / mass;
+  d.centre = m.has_pivot ? m.pivot : d.mass_centre;
+  double inertia = 0.0, lever = 0.0;
+  for (const int b : d.members) {
+    const std::size_t i = std::size_t(b);
+    const double mb = bodies.inverse_mass[i] > 0.0 ? 1.0 / bodies.inverse_mass[i] : 0.0;
+    const Vec r = bodies.x[i] - d.centre;
+    double own = 0.0, r_perp2 = 0.0;
+    if constexpr (dim == 2) {
+      own = bodies.inverse_inertia[i][0] > 0.0 ? 1.0 / bodies.inverse_inertia[i][0] : 0.0;
+      r_perp2 = r.squaredNorm();
+    } else {
+      const Vec3 nb = bodies.q[i].toRotationMatrix().transpose() * d.axis;  // the axis in the body's frame
+      for (int k = 0; k < 3; ++k)
+        if (bodies.inverse_inertia[i][k] > 0.0) own += nb[k] * nb[k] / bodies.inverse_inertia[i][k];
+      r_perp2 = (r - r.dot(d.axis) * d.axis).squaredNorm();
+    }
+    inertia += own + mb * r_perp2;
+    lever = std::max(lever, r.norm() + bodies.extent[i]);
+  }
+  if (m.inertia > 0.0) inertia = m.inertia;
+  if (!(inertia > 0.0))
+    throw Error("the set's moment of inertia about its axis is 0", "fixed group " + std::to_string(d.group),
+                "give its inertia");
+  d.inverse_inertia = 1.0 / inertia;
+  d.lever = lever;
 }
 
 // The imposed velocities over the coming sub-step [t, t + h]: the motion's velocity times the part of
@@ -128,6 +255,19 @@ double GrainSystem<dim>::fixed_motion_speed(double dt) const {
       continue;
     }
     const DrivenSet& set = driven_sets_[std::size_t(d)];
+    if (set.rotates) {
+      // its present speed at its contact points, plus what the load and the torque (an imposed one, the
+      // weight's and the load's about a pivot) can add within the step at the set's extent
+      DrivenSet now = set;
+      measure_rotating_set(now);
+      const double arm = (now.mass_centre - now.centre).norm();
+      const double torque =
+          std::abs(m.torque) + arm * (gravity.norm() / set.inverse_mass + m.load.norm()) * (m.has_pivot ? 1.0 : 0.0);
+      s = std::max(s, bodies.v[b].norm() + bodies.omega[b].norm() * bodies.extent[b] +
+                          dt * (set.inverse_mass * m.load.norm() + now.inverse_inertia * torque * now.lever) +
+                          (moves ? m.velocity.norm() : 0.0));
+      continue;
+    }
     Vec v = bodies.v[b];  // its free components; the imposed ones at their speed if it moves
     for (int k = 0; k < dim; ++k)
       v[k] = m.free[k] ? std::abs(v[k]) + dt * std::abs(set.inverse_mass * m.load[k]) : (moves ? std::abs(m.velocity[k]) : 0.0);
@@ -154,8 +294,40 @@ void GrainSystem<dim>::begin_fixed_motions(double h) {
     bodies.v[b] = fraction * m.velocity;
     bodies.omega[b] = fraction * m.angular_velocity;
   }
-  for (const DrivenSet& d : driven_sets_) {
+  for (DrivenSet& d : driven_sets_) {
     const FixedMotion& m = fixed_motion_[std::size_t(d.group)];
+    if (d.rotates) {
+      // the centre's velocity (the mass-weighted mean of the bodies', which is v_c for a set moving
+      // rigidly and the common velocity of a set just built; a pivot's: 0) and the angular velocity
+      // get the sub-step's external impulses: v_c* = v_c + h (g + F/M) along the free axes, the
+      // imposed velocity along the others; w* = w + h T / I, T the torque plus, about a pivot, the
+      // moment of the weight and the load at the centre of mass
+      measure_rotating_set(d);
+      Vec vc = Vec::Zero();
+      if (!m.has_pivot) {
+        double mass = 0.0;
+        for (const int b : d.members) {
+          const double im = bodies.inverse_mass[std::size_t(b)];
+          const double mb = im > 0.0 ? 1.0 / im : 0.0;
+          vc += mb * bodies.v[std::size_t(b)];
+          mass += mb;
+        }
+        vc /= mass;
+      }
+      for (int k = 0; k < dim; ++k)
+        vc[k] = m.free[k] ? vc[k] + h * (gravity[k] + d.inverse_mass * m.load[k]) : fraction_of(m) * m.velocity[k];
+      double torque = m.torque;
+      if (m.has_pivot)
+        torque += d.axis.dot(D::cross_to_spin(Vec(d.mass_centre - d.centre), Vec(gravity / d.inverse_mass + m.load)));
+      const double w = bodies.omega[std::size_t(d.members[0])].dot(d.axis) + h * d.inverse_inertia * torque;
+      const Spin ws = w * d.axis;
+      d.centre_velocity = vc;
+      for (const int b : d.members) {
+        bodies.v[std::size_t(b)] = vc + D::spin_cross(ws, Vec(bodies.x[std::size_t(b)] - d.centre));
+        bodies.omega[std::size_t(b)] = ws;
+      }
+      continue;
+    }
     Vec v = bodies.v[std::size_t(d.members[0])];
     for (int k = 0; k < dim; ++k)
       v[k] = m.free[k] ? v[k] + h * (gravity[k] + d.inverse_mass * m.load[k]) : fraction_of(m) * m.velocity[k];
@@ -174,6 +346,20 @@ void GrainSystem<dim>::setup_driven_contacts() {
   for (const DrivenSet& d : driven_sets_) {
     driven_mask_[std::size_t(d.members[0])] = d.free_mask;
     effective_inverse_mass_[std::size_t(d.members[0])] = d.inverse_mass;
+    if (d.rotates) {
+      // the set's body carries its centre's velocity and its angular velocity through the solve, and
+      // its inverse inertia about the axis, (1/I) n n^T (2D: 1/I)
+      const std::size_t rep = std::size_t(d.members[0]);
+      bodies.v[rep] = d.centre_velocity;
+      WorldInertia ii = WorldInertia::Zero();
+      if constexpr (dim == 2)
+        ii(0, 0) = d.inverse_inertia;
+      else
+        ii = d.inverse_inertia * d.axis * d.axis.transpose();
+      world_inverse_inertia_[rep] = ii;
+      if (scalar_inverse_inertia_.size() == nb)
+        scalar_inverse_inertia_[rep] = dim == 2 ? d.inverse_inertia : std::numeric_limits<double>::quiet_NaN();
+    }
   }
   // the velocity change of the contact point of (free) body o at lever arm r per unit impulse e
   auto response = [&](int o, const Vec& r, const Vec& e) -> Vec {
@@ -190,10 +376,19 @@ void GrainSystem<dim>::setup_driven_contacts() {
     SweepContact& k = sweep_[c];
     const typename ContactSet<dim>::Frame& f = k.frame;
     typename ContactSet<dim>::Frame w;
+    if (d.rotates) {  // the lever arm from the set's centre to the contact point
+      Vec& r = on_a ? k.ra : k.rb;
+      r += bodies.x[std::size_t(on_a ? hd.a : hd.b)] - d.centre;
+    }
+    // the set's rotational response at lever arm r per unit impulse e, (1/I) (n . (r x e)) n x r
+    auto turn = [&](const Vec& r, const Vec& e) -> Vec {
+      return D::spin_cross(Spin(d.inverse_inertia * d.axis.dot(D::cross_to_spin(r, e)) * d.axis), r);
+    };
     for (int l = 0; l < dim; ++l) {
       const Vec e = f.col(l);
-      const Vec du = (on_a ? response(hd.b, k.rb, e) : response(hd.a, k.ra, e)) +
-                     Vec(d.inverse_mass * e.cwiseProduct(d.free_mask));
+      Vec du = (on_a ? response(hd.b, k.rb, e) : response(hd.a, k.ra, e)) +
+               Vec(d.inverse_mass * e.cwiseProduct(d.free_mask));
+      if (d.rotates) du += turn(on_a ? k.ra : k.rb, e);
       w.col(l) = f.transpose() * du;
     }
     k.w_nn = w(0, 0);
@@ -204,15 +399,67 @@ void GrainSystem<dim>::setup_driven_contacts() {
     // the warm start's impulse on the set (the set-up gave it to the other body only)
     const Vec pw = f * k.impulse;
     bodies.v[std::size_t(rep)] += (on_a ? 1.0 : -1.0) * d.inverse_mass * pw.cwiseProduct(d.free_mask);
+    if (d.rotates)
+      bodies.omega[std::size_t(rep)] += (on_a ? 1.0 : -1.0) * d.inverse_inertia *
+                                        d.axis.dot(D::cross_to_spin(on_a ? k.ra : k.rb, pw)) * d.axis;
     (on_a ? hd.a : hd.b) = rep;
   }
 }
 
 template <int dim>
 void GrainSystem<dim>::finish_driven_sets() {
-  for (const DrivenSet& d : driven_sets_) {
+  for (DrivenSet& d : driven_sets_) {
     const Vec v = bodies.v[std::size_t(d.members[0])];
+    if (d.rotates) {  // v_i = v_c + w x (x_i - c), w_i = w
+      const Spin w = bodies.omega[std::size_t(d.members[0])];
+      d.centre_velocity = v;
+      for (const int b : d.members) {
+        bodies.v[std::size_t(b)] = v + D::spin_cross(w, Vec(bodies.x[std::size_t(b)] - d.centre));
+        bodies.omega[std::size_t(b)] = w;
+      }
+      continue;
+    }
     for (const int b : d.members) bodies.v[std::size_t(b)] = v;
+  }
+}
+
+// A rotating set's pose after an accepted sub-step of h (integrate_positions): each body's centre
+// turned rigidly about the centre c by the sub-step's angle h w and carried by h v_c,
+// x_i <- c + h v_c + R(h w) (x_i - c): Moreau-Jean's x_(n+1) = x_n + h v_(n+1) for the rigid body (the
+// end-of-step velocities held over the sub-step), which its bodies' own x_i + h v_i would approximate
+// only to first order, their distances from c growing by (1 + (h w)^2)^(1/2) per sub-step. The bodies'
+// orientations turn by h w in integrate_positions as every body's, by the same rotation.
+template <int dim>
+bool GrainSystem<dim>::move_rotating_sets(double h) {
+  bool any = false;
+  for (DrivenSet& d : driven_sets_) {
+    if (!d.rotates) continue;
+    any = true;
+    const double angle = h * bodies.omega[std::size_t(d.members[0])].dot(d.axis);
+    Eigen::Matrix<double, dim, dim> rotation;
+    if constexpr (dim == 2)
+      rotation = Eigen::Rotation2Dd(angle).toRotationMatrix();
+    else
+      rotation = Eigen::AngleAxisd(angle, d.axis).toRotationMatrix();
+    const Vec shift = d.centre + h * d.centre_velocity;
+    d.moved.resize(d.members.size());
+    for (std::size_t i = 0; i < d.members.size(); ++i)
+      d.moved[i] = shift + rotation * Vec(bodies.x[std::size_t(d.members[i])] - d.centre);
+  }
+  return any;
+}
+
+// (and the bodies' velocities those of the rigid motion at the new pose, v_c + w x (x_i - c))
+template <int dim>
+void GrainSystem<dim>::place_rotating_sets(double h) {
+  for (DrivenSet& d : driven_sets_) {
+    if (!d.rotates) continue;
+    d.centre += h * d.centre_velocity;
+    for (std::size_t i = 0; i < d.members.size(); ++i) {
+      const std::size_t b = std::size_t(d.members[i]);
+      bodies.x[b] = d.moved[i];
+      bodies.v[b] = d.centre_velocity + D::spin_cross(bodies.omega[b], Vec(d.moved[i] - d.centre));
+    }
   }
 }
 

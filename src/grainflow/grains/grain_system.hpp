@@ -329,7 +329,21 @@ class GrainSystem {
     std::array<bool, dim> free{};
     Vec load = Vec::Zero();  // [N] (2D: N/m)
     double mass = 0.0;       // [kg] (2D: kg/m); 0: the sum of the bodies' masses
+    // Free rotation (fixed_sets.cpp): the set turns as one rigid body about one axis (2D: z; 3D:
+    // rotation_axis 0, 1, 2 = x, y, z) through its centre of mass (the mass-weighted mean of its
+    // bodies' centres) or through `pivot` (a hinge: it does not move, no free axis, velocity 0),
+    // under the constant torque `torque` about that axis [N m; 2D: N m/m], its contacts, and about a
+    // pivot the moment of its weight (mass x gravity) and load at its centre of mass, with the moment
+    // of inertia `inertia` [kg m^2; 2D: kg m^2/m] (0: its bodies', sum of I_i + m_i |r_i,perp|^2);
+    // angular_velocity, along the axis only, is its initial angular velocity.
+    bool free_rotation = false;
+    int rotation_axis = 2;
+    bool has_pivot = false;
+    Vec pivot = Vec::Zero();  // [m]
+    double torque = 0.0;
+    double inertia = 0.0;
     bool any_free() const { return std::find(free.begin(), free.end(), true) != free.end(); }
+    bool driven() const { return any_free() || free_rotation; }
   };
   // Throws grainflow::Error for a group with no body, a mass < 0, a free group with an angular
   // velocity, or a free axis that is periodic (set_periodic, either order).
@@ -342,6 +356,10 @@ class GrainSystem {
   // A free group's mean centre of its bodies [m] and its (shared) velocity [m/s].
   Vec fixed_set_position(int group) const;
   Vec fixed_set_velocity(int group) const;
+  // A freely rotating group's angular velocity about its axis [rad/s] and angle (its first body's
+  // orientation about the axis: 2D the accumulated angle, 3D in (-2 pi, 2 pi]) [rad]; 0 for others.
+  double fixed_set_angular_velocity(int group) const;
+  double fixed_set_angle(int group) const;
 
   std::size_t n_bodies() const { return bodies.size(); }
   std::size_t n_particles() const { return particles.size(); }
@@ -469,6 +487,14 @@ class GrainSystem {
     std::vector<int> members;
     double inverse_mass;
     Vec free_mask;
+    // free rotation: the axis, and per sub-step (begin_fixed_motions) the centre of rotation (pivot or
+    // centre of mass), the inverse moment of inertia about it, the set's extent about it, its centre's
+    // velocity (after the solve: finish_driven_sets) and its new bodies' centres (integrate_positions)
+    bool rotates = false;
+    Spin axis = Spin::Zero();
+    Vec centre = Vec::Zero(), mass_centre = Vec::Zero(), centre_velocity = Vec::Zero();
+    double inverse_inertia = 0.0, lever = 0.0;
+    std::vector<Vec> moved;
   };
   std::vector<DrivenSet> driven_sets_;
   std::vector<int> driven_of_body_;  // index in driven_sets_, -1
@@ -482,6 +508,12 @@ class GrainSystem {
   void begin_fixed_motions(double h);
   void setup_driven_contacts();
   void finish_driven_sets();
+  // A rotating set's centre, mass centre, inverse inertia and extent from its bodies' present state
+  // (fixed_sets.cpp); the poses of the rotating sets after a sub-step of h (integrate_positions: rigid
+  // rotations of their bodies about the centre; false when no set rotates), then put in place.
+  void measure_rotating_set(DrivenSet& d) const;
+  bool move_rotating_sets(double h);
+  void place_rotating_sets(double h);
 
   void save_state(SavedState& s) const;
   void restore_state(const SavedState& s);

@@ -542,6 +542,8 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
     lever_.resize(nb);
     const double alert = alert_distance();
     for (int b = 0; b < nb; ++b) lever_[b] = bodies.extent[b] + alert;
+    for (const DrivenSet& d : driven_sets_)  // a rotating set's body: its contacts' lever arms from its centre
+      if (d.rotates) lever_[d.members[0]] = d.lever + alert;
   }
   double* drift = drift_.data();
   const double* lever = lever_.data();
@@ -1359,12 +1361,14 @@ template <int dim>
 void GrainSystem<dim>::integrate_positions(double h) {
   const long nb = static_cast<long>(bodies.size());
   bool finite = true;
+  const bool rotating = !driven_sets_.empty() && move_rotating_sets(h);  // rigid rotations (fixed_sets.cpp)
 #pragma omp parallel for schedule(static) reduction(&& : finite) if (nb > parallel_threshold)
   for (long b = 0; b < nb; ++b) {
     bodies.x[b] += h * bodies.v[b];
     bodies.q[b] = integrate_orientation(bodies.q[b], bodies.omega[b], h);
     finite = finite && bodies.v[b].allFinite() && bodies.omega[b].allFinite();
   }
+  if (rotating) place_rotating_sets(h);
   if (!finite)
     throw DivergenceError("grain velocities became NaN or infinite at t = " + std::to_string(time), "grains",
                           "check the external forces and the time step");
