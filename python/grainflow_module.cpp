@@ -215,7 +215,14 @@ void bind_grain_system(py::module_& m, const char* name) {
             for (int k = 0; k < dim; ++k) r(k) = v[k];
             return a;
           },
-          py::arg("group"), "A fixed set's velocity (its first body's: a set with free axes moves as one), (dim,) copy [m/s].")
+          py::arg("group"), "A fixed set's velocity (its first body's: a set with free axes moves as one; a freely "
+          "rotating set's centre of mass's, 0 about a pivot), (dim,) copy [m/s].")
+      .def("fixed_set_angle", &System::fixed_set_angle, py::arg("group"),
+           "A freely rotating fixed set's angle about its axis [rad] ([[grains]] free_rotation: the monitors' "
+           "angle_<tag>; its first body's orientation: 2D accumulated, 3D in (-2 pi, 2 pi]); 0 for other sets.")
+      .def("fixed_set_angular_velocity", &System::fixed_set_angular_velocity, py::arg("group"),
+           "A freely rotating fixed set's angular velocity about its axis [rad/s] (the monitors' "
+           "angular_velocity_<tag>); 0 for other sets.")
       .def_property_readonly(
           "fixed_torque",
           [](const System& s) {

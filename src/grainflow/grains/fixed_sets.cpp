@@ -138,6 +138,18 @@ void GrainSystem<dim>::update_driven_sets() {
 
 template <int dim>
 typename GrainSystem<dim>::Vec GrainSystem<dim>::fixed_set_position(int group) const {
+  const FixedMotion* const m = fixed_motion(group);
+  if (m && m->free_rotation) {  // the centre of mass (the velocity's point: fixed_set_velocity)
+    Vec mx = Vec::Zero();
+    double mass = 0.0;
+    for (std::size_t b = 0; b < bodies.size(); ++b)
+      if (bodies.fixed[b] == group + 1) {
+        const double mb = bodies.inverse_mass[b] > 0.0 ? 1.0 / bodies.inverse_mass[b] : 0.0;
+        mx += mb * bodies.x[b];
+        mass += mb;
+      }
+    if (mass > 0.0) return Vec(mx / mass);
+  }
   Vec sum = Vec::Zero();
   int n = 0;
   for (std::size_t b = 0; b < bodies.size(); ++b)

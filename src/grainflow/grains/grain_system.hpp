@@ -353,7 +353,8 @@ class GrainSystem {
                ? &fixed_motion_[std::size_t(group)]
                : nullptr;
   }
-  // A free group's mean centre of its bodies [m] and its (shared) velocity [m/s].
+  // A free group's mean centre of its bodies [m] and its (shared) velocity [m/s] (a freely rotating
+  // group's: its centre of mass and that point's velocity; 0 about a pivot).
   Vec fixed_set_position(int group) const;
   Vec fixed_set_velocity(int group) const;
   // A freely rotating group's angular velocity about its axis [rad/s] and angle (its first body's

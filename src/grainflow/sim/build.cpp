@@ -463,7 +463,7 @@ void set_fixed_motions(const Case& c, grains::GrainSystem<dim>& system) {
   const std::vector<std::string> fixed_tags = c.fixed_tags();
   for (std::size_t i = 0; i < c.grains.size(); ++i) {
     const GrainSetCase& g = c.grains[i];
-    if (!g.fixed || (g.motion_start == 0 && g.motion_end == 0 && g.free.empty())) continue;
+    if (!g.fixed || (g.motion_start == 0 && g.motion_end == 0 && g.free.empty() && !g.free_rotation)) continue;
     const int group = int(std::find(fixed_tags.begin(), fixed_tags.end(), c.fixed_set_tag(i)) - fixed_tags.begin());
     typename grains::GrainSystem<dim>::FixedMotion m;
     m.velocity = to_vec<dim>(g.velocity);
@@ -473,10 +473,20 @@ void set_fixed_motions(const Case& c, grains::GrainSystem<dim>& system) {
     for (const auto& a : g.free) m.free[std::size_t(a[0] - 'x')] = true;
     if (!g.load.empty()) m.load = to_vec<dim>(g.load);
     m.mass = g.mass;
+    if (g.free_rotation) {  // free rotation (fixed_sets.cpp)
+      m.free_rotation = true;
+      m.rotation_axis = dim == 2 ? 2 : g.rotation_axis[0] - 'x';
+      m.has_pivot = !g.pivot.empty();
+      if (m.has_pivot) m.pivot = to_vec<dim>(g.pivot);
+      m.torque = g.torque;
+      m.inertia = g.inertia;
+    }
     try {
       system.set_fixed_motion(group, m);
     } catch (const Error& e) {
-      throw Error(e.message(), c.source + ": grains[" + std::to_string(i) + "]" + (g.free.empty() ? "" : ".free"),
+      throw Error(e.message(),
+                  c.source + ": grains[" + std::to_string(i) + "]" +
+                      (!g.free.empty() ? ".free" : g.free_rotation ? ".free_rotation" : ""),
                   e.hint());
     }
   }

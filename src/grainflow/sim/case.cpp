@@ -173,7 +173,7 @@ void GrainSetCase::describe(config::Visitor& v) {
   v.value("tag", tag,
           {.doc = "fixed sets: the name under which monitors.csv reports the force and torque the free grains exert "
                   "on the set's bodies (columns force_<tag>_x..., torque_<tag>_z or _x, _y, _z; the torque is the sum "
-                  "of each body's about its own centre); sets with one tag are summed; empty = grains<index> (e.g. "
+                  "of each body's about its own centre, a freely rotating set's about its centre of mass or pivot); sets with one tag are summed; empty = grains<index> (e.g. "
                   "grains0); must differ from the boundaries' names"});
   v.check("tag", tag.empty() || fixed, "= \"" + tag + "\" is given but the set is not fixed (fixed = false)",
           "tags name fixed sets in the force report: set fixed = true, or remove tag");
@@ -203,6 +203,27 @@ void GrainSetCase::describe(config::Visitor& v) {
   v.value("mass", mass,
           {.unit = "kg", .doc = "fixed sets with free axes: the set's mass along its free axes (kg per metre of "
                                 "depth in 2D; also its weight's); 0 = the sum of its grains' masses",
+           .min = 0});
+  v.value("free_rotation", free_rotation,
+          {.doc = "fixed sets: the set turns freely as ONE rigid body about the axis `rotation_axis` through its "
+                  "centre of mass (the mass-weighted mean of its grains' centres; with or without free axes) or "
+                  "through `pivot` (a hinge), under `torque`, its contacts and, about a pivot, the moment of its "
+                  "weight and load at its centre of mass, solved with the contacts (implicit); angular_velocity "
+                  "(along the axis) is its initial angular velocity; monitors.csv reports angle_<tag> and "
+                  "angular_velocity_<tag>, and torque_<tag>_* about the centre or pivot (docs/grains.md, \"Fixed "
+                  "sets: motion times, free directions\")"});
+  v.choice("rotation_axis", rotation_axis, {"x", "y", "z"},
+           {.doc = "fixed sets with free_rotation: the axis of rotation (3D; in 2D only z, the plane's normal)"});
+  v.value("pivot", pivot,
+          {.unit = "m", .doc = "fixed sets with free_rotation: the fixed point the set turns about (a hinge; the set "
+                               "then has no free axes and no velocity); empty = its centre of mass"});
+  v.value("torque", torque,
+          {.unit = "N m", .doc = "fixed sets with free_rotation: the constant external torque on the set about its "
+                                 "axis (N m per metre of depth in 2D; positive counter-clockwise about the axis)"});
+  v.value("inertia", inertia,
+          {.unit = "kg m^2", .doc = "fixed sets with free_rotation: the set's moment of inertia about its axis "
+                                    "through its centre or pivot (kg m^2 per metre of depth in 2D); 0 = its "
+                                    "grains', sum of I_i + m_i |r_i,perp|^2",
            .min = 0});
   v.value("radius", radius, {.unit = "m", .doc = "sphere radius (the smallest one when radius_max is set)", .min = 0,
                              .min_exclusive = true});
@@ -400,15 +421,17 @@ void Case::validate() const {
     check_length(*this, k + "angular_velocity", g.angular_velocity, dim == 2 ? 1 : 3, true);
     check_length(*this, k + "load", g.load, d, true);
     if (!g.fixed) {
-      for (const char* key : {"motion_start", "motion_end", "free", "load", "mass"}) {
+      for (const char* key : {"motion_start", "motion_end", "free", "load", "mass", "free_rotation"}) {
         const bool given = std::string(key) == "motion_start" ? g.motion_start != 0
                            : std::string(key) == "motion_end" ? g.motion_end != 0
                            : std::string(key) == "free"       ? !g.free.empty()
                            : std::string(key) == "load"       ? !g.load.empty()
-                                                              : g.mass != 0;
+                           : std::string(key) == "mass"       ? g.mass != 0
+                                                              : g.free_rotation;
         if (given)
           fail(*this, k + key, "is given but the set is not fixed (fixed = false)",
-               "motion times, free axes, load and mass are a fixed set's: set fixed = true, or remove it");
+               "motion times, free axes, free rotation, load and mass are a fixed set's: set fixed = true, or "
+               "remove it");
       }
     } else {
       const bool moves = !g.velocity.empty() || !g.angular_velocity.empty();
@@ -436,14 +459,50 @@ void Case::validate() const {
         if (std::count(g.free.begin(), g.free.end(), g.free[j]) > 1)
           fail(*this, k + "free", "names \"" + g.free[j] + "\" twice", "name each free axis once");
       }
-      if (g.free.empty() && (!g.load.empty() || g.mass != 0))
+      if (g.free.empty() && !g.free_rotation && (!g.load.empty() || g.mass != 0))
         fail(*this, k + (g.load.empty() ? "mass" : "load"), "is given but the set has no free axis (free)",
              "give the axes along which the set moves freely, e.g. free = [\"y\"], or remove load and mass");
-      if (!g.free.empty()) {
-        for (double w : g.angular_velocity)
-          if (w != 0)
-            fail(*this, k + "angular_velocity", "is not 0 on a set with free axes (free)",
-                 "a set with free axes moves as one body without rotation: remove angular_velocity");
+      if (!g.free_rotation) {
+        if (!g.pivot.empty() || g.torque != 0 || g.inertia != 0 || g.rotation_axis != "z")
+          fail(*this,
+               k + (!g.pivot.empty() ? "pivot" : g.torque != 0 ? "torque" : g.inertia != 0 ? "inertia" : "rotation_axis"),
+               "is given but the set does not rotate freely (free_rotation = false)",
+               "set free_rotation = true, or remove pivot, torque, inertia and rotation_axis");
+      } else {
+        check_length(*this, k + "pivot", g.pivot, d, true);
+        if (dim == 2 && g.rotation_axis != "z")
+          fail(*this, k + "rotation_axis", "= \"" + g.rotation_axis + "\" in a 2D case",
+               "a 2D set turns about z (the plane's normal): remove rotation_axis");
+        const int axis = dim == 2 ? 0 : g.rotation_axis[0] - 'x';
+        for (std::size_t a = 0; a < g.angular_velocity.size(); ++a)
+          if (g.angular_velocity[a] != 0 && int(a) != axis)
+            fail(*this, k + "angular_velocity", "has a component off the rotation axis (free_rotation)",
+                 "a freely rotating set turns about rotation_axis only: give the other components as 0");
+        if (!g.pivot.empty() && !g.free.empty())
+          fail(*this, k + "pivot", "is given to a set with free axes (free)",
+               "a pivot (a hinge) does not move: remove free, or the pivot to turn about the centre of mass");
+        if (!g.pivot.empty())
+          for (double x : g.velocity)
+            if (x != 0)
+              fail(*this, k + "velocity", "is not 0 on a set turning about a pivot",
+                   "a pivot (a hinge) does not move: remove velocity");
+        const char* plane[] = {"x", "y", "z"};
+        for (int a = 0; a < int(d); ++a)
+          if ((dim == 2 || a != axis) &&
+              ((a == 0 && !periodic.x.empty()) || (a == 1 && !periodic.y.empty()) || (a == 2 && !periodic.z.empty())))
+            fail(*this, k + "free_rotation", std::string("is given in a box periodic along ") + plane[a] +
+                                                 ", in the set's plane of rotation",
+                 "a freely rotating set in a periodic box is not supported (its grains wrap one by one): make the "
+                 "box not periodic across the plane of rotation");
+      }
+      if (!g.free.empty() || g.free_rotation) {
+        if (!g.free_rotation)
+          for (double w : g.angular_velocity)
+            if (w != 0)
+              fail(*this, k + "angular_velocity", "is not 0 on a set with free axes (free)",
+                   "a set with free axes moves as one body without rotation: remove angular_velocity (or set "
+                   "free_rotation)");
+        const std::string key = g.free.empty() ? "free_rotation" : "free";
         const auto periodic_axis = [&](const std::string& a) {
           return (a == "x" && !periodic.x.empty()) || (a == "y" && !periodic.y.empty()) ||
                  (a == "z" && !periodic.z.empty());
@@ -460,17 +519,17 @@ void Case::validate() const {
                  "give the set with free axes a tag no other set has (or load its grains as one set: generator = "
                  "\"csv\")");
         if (fluid.enabled())
-          fail(*this, k + "free", "is given in a coupled case (fluid.mesh)",
+          fail(*this, k + key, "is given in a coupled case (fluid.mesh)",
                "a set with free axes does not take the fluid's force on its grains into its motion (not "
                "supported yet): impose its velocity on every axis, or run it without fluid");
         bool rolling = contact.rolling_friction > 0;
         for (const auto& f : friction) rolling = rolling || f.rolling_friction > 0;
         if (rolling)
-          fail(*this, k + "free", "is given in a case with rolling resistance",
+          fail(*this, k + key, "is given in a case with rolling resistance",
                "a set with free axes is solved without rolling resistance: set the rolling friction to 0, or "
                "remove free");
         if (contact.solver != "gauss-seidel" || contact.anderson_depth > 0)
-          fail(*this, k + "free", "needs the plain sweeps (contact.solver = \"gauss-seidel\", no Anderson mixing)",
+          fail(*this, k + key, "needs the plain sweeps (contact.solver = \"gauss-seidel\", no Anderson mixing)",
                "set contact.solver = \"gauss-seidel\" and contact.anderson_depth = 0, or remove free");
       }
     }

@@ -82,6 +82,11 @@ struct GrainSetCase {
   std::vector<std::string> free{};    // fixed set: axes along which it moves freely as one body
   std::vector<double> load{};         // fixed set with free axes: constant external force [N; 2D N/m]
   double mass = 0;                    // its mass along the free axes [kg; 2D kg/m]; 0 = its grains'
+  bool free_rotation = false;         // fixed set: turns freely as one body about its centre or pivot
+  std::string rotation_axis = "z";    // its axis (3D: x, y or z; 2D: z)
+  std::vector<double> pivot{};        // the fixed point it turns about [m]; empty = its centre of mass
+  double torque = 0;                  // constant torque about the axis [N m; 2D N m/m]
+  double inertia = 0;                 // moment of inertia about the axis [kg m^2; 2D kg m]; 0 = its grains'
   double radius = 1e-3;               // radius (smallest radius if radius_max is set) [m]
   double radius_max = 0;              // largest radius for polydisperse sets [m]; 0 = monodisperse
   std::string distribution = "uniform";

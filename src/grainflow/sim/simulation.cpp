@@ -43,6 +43,10 @@ std::vector<std::string> grain_monitor_columns(const grains::GrainSystem<dim>& s
       for (const char* q : {"position_", "velocity_"})
         for (int a = 0; a < dim; ++a)
           if (m->free[std::size_t(a)]) c.push_back(q + fixed_tags[k] + "_" + axes[a]);
+  // freely rotating sets: their angle and angular velocity about their axis
+  for (std::size_t k = 0; k < fixed_tags.size(); ++k)
+    if (const auto* m = system.fixed_motion(int(k)); m && m->free_rotation)
+      for (const char* q : {"angle_", "angular_velocity_"}) c.push_back(q + fixed_tags[k]);
   return c;
 }
 
@@ -71,6 +75,11 @@ void grain_monitor_row(std::vector<double>& row, const grains::GrainSystem<dim>&
         if (m->free[std::size_t(a)]) row.push_back(x[a]);
       for (int a = 0; a < dim; ++a)
         if (m->free[std::size_t(a)]) row.push_back(v[a]);
+    }
+  for (std::size_t k = 0; k < fixed_tags.size(); ++k)
+    if (const auto* m = system.fixed_motion(int(k)); m && m->free_rotation) {
+      row.push_back(system.fixed_set_angle(int(k)));
+      row.push_back(system.fixed_set_angular_velocity(int(k)));
     }
 }
 

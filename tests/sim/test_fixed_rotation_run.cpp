@@ -1,0 +1,138 @@
+// Freely rotating fixed sets through the driver ([[grains]] free_rotation, rotation_axis, pivot, torque,
+// inertia; docs/grains.md, "Fixed sets: motion times, free directions"):
+// - a vane (a row of 8 fixed disks) turning about its centre under an imposed torque in a bed of grains
+//   falling into a box (a torque-controlled rheometer's paddle): restarts bit for bit from a checkpoint
+//   (0.2 s -> 0.3 s; checkpoint and the last grains output compared byte for byte), reports angle_vane
+//   and angular_velocity_vane, and turns the way its torque pushes (the grains falling on it push it
+//   either way; its torque is that of 15 grains' weights at its tip); a restart that changes its torque or inertia is refused;
+// - a gate hinged at a pivot, under gravity only, falls (its angle decreases: its centre of mass is to the
+//   pivot's right);
+// - bad keys are named with the file and key, and say what to do.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "grainflow/core/error.hpp"
+#include "grainflow/io/monitors.hpp"
+#include "grainflow/io/vtk_read.hpp"
+#include "grainflow/sim/case.hpp"
+#include "grainflow/sim/simulation.hpp"
+#include "run_test_support.hpp"
+
+using namespace grainflow;
+
+namespace {
+
+using test_support::quiet;
+using test_support::scratch;
+using test_support::slurp;
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// A box of 40 x 40 mm, grains of 1-1.1 mm falling from 14-38 mm onto a vane of 8 disks of 1 mm at
+// y = 10 mm, x 12-28 mm, turning about its centre under 0.02 N m/m (counter-clockwise; the grains weigh 0.08 N/m each).
+const char* vane_2d = R"(dim = 2
+[time]
+dt = 1e-3
+end = 0.3
+[output]
+interval = 0.02
+checkpoint_interval = 0.1
+[contact]
+friction = 0.4
+[[grains]]
+generator = "lattice"
+min = [0.012, 0.009]
+max = [0.028, 0.011]
+radius = 1e-3
+fixed = true
+free_rotation = true
+torque = 0.02
+tag = "vane"
+[[grains]]
+generator = "lattice"
+min = [0.002, 0.014]
+max = [0.038, 0.038]
+radius = 1e-3
+radius_max = 1.1e-3
+[[boundaries]]
+name = "box"
+shape = "box"
+min = [0.0, 0.0]
+max = [0.04, 0.04]
+)";
+
+void expect_same_bytes(const std::string& a, const std::string& b) {
+  const std::string ca = slurp(a), cb = slurp(b);
+  ASSERT_FALSE(ca.empty()) << a;
+  ASSERT_EQ(ca.size(), cb.size()) << a << " vs " << b;
+  std::size_t first = 0;
+  while (first < ca.size() && ca[first] == cb[first]) ++first;
+  EXPECT_EQ(first, ca.size()) << a << " and " << b << " differ from byte " << first;
+}
+
+}  // namespace
+
+TEST(FixedRotationRun, VaneAtImposedTorqueRestartsBitForBit) {
+  const std::string a = scratch("vane_straight"), b = scratch("vane_restarted");
+  sim::run_case(sim::load_case_text(vane_2d, "vane.toml"), quiet(a));
+  sim::run_case(sim::load_case_text(vane_2d, "vane.toml", {"time.end=0.2"}), quiet(b));
+  sim::restart_run(b, {"time.end=0.3"}, quiet(b));
+  expect_same_bytes(a + "/checkpoint.bin", b + "/checkpoint.bin");
+  const auto ea = io::read_pvd(a + "/grains.pvd"), eb = io::read_pvd(b + "/grains.pvd");
+  ASSERT_EQ(ea.size(), eb.size());
+  expect_same_bytes(io::resolve_pvd_file(a + "/grains.pvd", ea.back()),
+                    io::resolve_pvd_file(b + "/grains.pvd", eb.back()));
+  const auto m = io::read_monitor_csv(a + "/monitors.csv");
+  const auto angle = m.column("angle_vane"), w = m.column("angular_velocity_vane"), t = m.column("time");
+  ASSERT_GT(angle.size(), 250u);
+  ASSERT_EQ(w.size(), angle.size());
+  EXPECT_ANY_THROW(m.column("position_vane_x")) << "no free axis: no position column";
+  EXPECT_GT(angle.back(), 0.1) << "turned counter-clockwise, as its torque pushes";
+  EXPECT_GT(*std::max_element(w.begin(), w.end()), 0.0);
+  EXPECT_EQ(t.size(), angle.size());
+  for (const char* k : {"grains[0].torque=0.03", "grains[0].inertia=1e-6"}) {
+    const std::string e = error_of([&] { sim::restart_run(b, {"time.end=0.4", k}, quiet(b)); });
+    EXPECT_NE(e.find("is held by the checkpoint"), std::string::npos) << k << ": " << e;
+  }
+}
+
+TEST(FixedRotationRun, HingedGateFallsUnderItsWeight) {
+  const std::string a = scratch("gate");
+  sim::run_case(sim::load_case_text(vane_2d, "vane.toml",
+                                    {"time.end=0.05", "grains[0].torque=0", "grains[0].pivot=[0.012, 0.01]"}),
+                quiet(a));
+  const auto m = io::read_monitor_csv(a + "/monitors.csv");
+  const auto angle = m.column("angle_vane");
+  EXPECT_LT(angle.back(), -0.01) << "clockwise: its weight is to the pivot's right";
+}
+
+TEST(FixedRotationRun, BadKeysAreNamed) {
+  auto expect = [&](const std::vector<std::string>& sets, const std::string& key, const std::string& what) {
+    const std::string e = error_of([&] { sim::load_case_text(vane_2d, "vane.toml", sets); });
+    EXPECT_TRUE(e.find("vane.toml") != std::string::npos || e.find("--set " + key) != std::string::npos)
+        << key << ": " << e;
+    EXPECT_NE(e.find(key), std::string::npos) << e;
+    EXPECT_NE(e.find(what), std::string::npos) << e;
+  };
+  expect({"grains[1].free_rotation=true"}, "grains[1].free_rotation", "is not fixed");
+  expect({"grains[0].free_rotation=false"}, "grains[0].torque", "does not rotate freely");
+  expect({"grains[0].rotation_axis=\"x\""}, "grains[0].rotation_axis", "2D case");
+  expect({"grains[0].pivot=[0.01]"}, "grains[0].pivot", "2 entries");
+  expect({"grains[0].pivot=[0.01, 0.01]", "grains[0].free=[\"y\"]"}, "grains[0].pivot", "free axes");
+  expect({"grains[0].pivot=[0.01, 0.01]", "grains[0].velocity=[0.1, 0.0]"}, "grains[0].velocity", "pivot");
+  expect({"grains[0].inertia=-1"}, "grains[0].inertia", "");
+  expect({"contact.solver=\"apgd\""}, "grains[0].free_rotation", "gauss-seidel");
+  expect({"contact.rolling_friction=0.1"}, "grains[0].free_rotation", "rolling resistance");
+  expect({"fluid.mesh=\"channel.msh\""}, "grains[0].free_rotation", "coupled case");
+  expect({"periodic.x=[0.0, 0.04]"}, "grains[0].free_rotation", "periodic along x");
+}
