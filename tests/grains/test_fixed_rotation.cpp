@@ -20,7 +20,8 @@
 //   the rod with w = m v d / (I_p + m d^2) (angular momentum about the pivot kept: the hinge's reaction has no
 //   moment about it), the grain at w d; a grain hitting a free rod (free x, y, rotation about its centre of
 //   mass) keeps the momentum m v = m v' + M V and the angular momentum m v d = I w, with V + w d = v';
-//   the contact point's velocities to tol / h = 1e-6 m/s (the solver tolerance 1e-6 r over the sub-step; the
+//   solved by the contact's first update (plain sweeps: at most 2 updates, the Delassus block exact), the
+//   contact point's velocities to tol / h = 1e-6 m/s (the solver tolerance 1e-6 r over the sub-step; the
 //   grain starts touching, so the impact is one solve), the momentum sum to round-off;
 // - statics: a horizontal plate hinged at its end, holding a grain in a pocket of its surface, under the
 //   torque that balances the plate's weight and the grain's: at rest (|w| L below 1e-6 m/s over 0.1-0.3 s)
@@ -261,6 +262,7 @@ struct RodImpact {
     }
     grain = s.add_grain(Vec2(2 * r * k_hit, 2 * r), r, rho, 0, Vec2(0, -v));  // touching
     s.set_friction(0, 0, 0.0);
+    s.parameters.relaxation = 1.0;  // plain sweeps: an exact Delassus block solves the contact in one update
     GrainSystem<2>::FixedMotion m;
     m.free_rotation = true;
     if (hinged) {
@@ -283,7 +285,11 @@ TEST(FixedRotation, GrainHittingAHingedRodKeepsItsAngularMomentumAboutThePivot) 
     const double l = 2 * c.r * k;
     ip += c.s.mass(c.rod[k]) * (0.5 * c.r * c.r + l * l);
   }
-  ASSERT_EQ(c.s.step(1e-3).n_substeps, 1);  // the impact, the grain touching the rod
+  const StepReport rep = c.s.step(1e-3);  // the impact, the grain touching the rod
+  ASSERT_EQ(rep.n_substeps, 1);
+  // one contact with its exact Delassus block (the set's rotational compliance at the lever arm from
+  // the pivot) is solved by its first update (the next one, of the checking sweep, changes nothing)
+  EXPECT_LE(rep.n_contact_updates, 2);
   const double w = c.s.fixed_set_angular_velocity(0);
   const double expected = -m * c.v * d / (ip + m * d * d);
   const double tol_v = 1e-6 * c.r / 1e-3;  // the solver's tolerance over the sub-step
@@ -303,7 +309,9 @@ TEST(FixedRotation, GrainHittingAFreeRodKeepsMomentumAndAngularMomentum) {
   for (int k = 0; k < 7; ++k) big_m += c.s.mass(c.rod[k]);
   const double xc = 2 * c.r * 3, d = 2 * c.r * 6 - xc;  // the centre, the lever arm of the impact
   for (int k = 0; k < 7; ++k) inertia += c.s.mass(c.rod[k]) * (0.5 * c.r * c.r + std::pow(2 * c.r * k - xc, 2));
-  ASSERT_EQ(c.s.step(1e-3).n_substeps, 1);
+  const StepReport rep = c.s.step(1e-3);
+  ASSERT_EQ(rep.n_substeps, 1);
+  EXPECT_LE(rep.n_contact_updates, 2) << "the exact Delassus block: solved by the first update";
   // m v = m v' + M V, m v d = I w (about the centre), V + w d = v' (along y, v pointing down)
   const double v = -c.v;
   // solve exactly: v' = V + w d, V = m (v - v') / M, I w = m (v - v') d
