@@ -247,3 +247,43 @@ tag = "plate"
     assert v[1] == pytest.approx(a * sim.time, rel=1e-12)
     assert v[0] == 0.2
     assert sim.grains.fixed_set_position(group)[1] > 0.4 * a * sim.time**2
+
+
+def test_freely_rotating_set_from_python(tmp_path):
+    # A row of disks turning freely about its centre of mass ([[grains]] free_rotation, torque; docs/grains.md,
+    # "Fixed sets: motion times, free directions") on nothing spins up at T / I exactly (to round-off,
+    # 1e-12), I = sum (m r^2 / 2 + m d^2) about the centre; GrainSystem.fixed_set_angular_velocity and
+    # fixed_set_angle read it (the monitors' angular_velocity_<tag>, angle_<tag>); its centre stays (velocity 0).
+    case = tmp_path / "vane.toml"
+    case.write_text("""dim = 2
+[time]
+dt = 1e-3
+end = 0.05
+[output]
+interval = 0.05
+checkpoint_interval = 0
+[[grains]]
+generator = "lattice"
+min = [0.0, -0.001]
+max = [0.01, 0.001]
+radius = 1e-3
+fixed = true
+free_rotation = true
+torque = 1e-4
+tag = "vane"
+""")
+    sim = grainflow.Simulation(str(case), str(tmp_path / "out"), [], quiet=True)
+    group = sim.fixed_tags.index("vane")
+    x = np.array(sim.grains.x)
+    m = 2500 * np.pi * 1e-3**2
+    inertia = sum(0.5 * m * 1e-3**2 + m * (xi[0] - x[:, 0].mean()) ** 2 for xi in x)
+    while not sim.finished:
+        sim.step()
+    w = sim.grains.fixed_set_angular_velocity(group)
+    assert w == pytest.approx(1e-4 / inertia * sim.time, rel=1e-12)
+    assert sim.grains.fixed_set_angle(group) > 0
+    assert np.abs(sim.grains.fixed_set_velocity(group)).max() < 1e-12 * w * 0.01
+    sim.close()
+    lines = (tmp_path / "out" / "monitors.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    assert "angle_vane" in header and "angular_velocity_vane" in header
