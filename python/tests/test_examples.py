@@ -13,6 +13,7 @@ import pytest
 # Shortened runs (seconds each here): the overrides apply to both the CLI and the script.
 SHORT = {
     "tetris-2d": ["time.end=0.1"],
+    "hinged-gate-2d": ["time.end=0.05"],
     "mixer-3d": ["time.end=0.006", "output.interval=0.003"],
     "column-collapse-2d": ["time.end=0.02"],
     "chute-2d": ["time.end=0.02"],

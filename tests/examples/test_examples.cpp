@@ -925,3 +925,42 @@ TEST(ChuteExample, SteadyFlowCarriesItsWeightOnTheBaseWithABagnoldProfile) {
   EXPECT_GT(a_best, 1.25);
   EXPECT_LT(u_base, 0.25 * u_s);
 }
+
+// ---------------------------------------------------------------------------------------------
+// hinged-gate-2d: a gate of 25 glued disks hinged at its top (free_rotation, pivot) holding back a pile
+// of 357 disks; the grains push it open, its weight closes it. Shortened to 1.3 s (the full case runs
+// 1.5 s): by 1.2 s gate and grains are at rest, the gate propped open on the heap that ran out under it.
+// Statics about the hinge: the grains' torque on the gate (torque_gate_z) balances the moment of its
+// weight, -sum m_i g (x_i - x_p) from its disks' positions in the last output, and its torque (0 here),
+// to 1e-3 of the weight's moment (the solver tolerance's order: the gate rests on a few contacts, each
+// converged to 1e-6 r; the remaining motion, |w| < 1e-3 rad/s, changes the moments by less).
+TEST(HingedGateExample, GrainsPushTheGateOpenAndItsWeightBalancesThem) {
+  sim::Case c;
+  const std::string dir = run_example("hinged-gate-2d", {"time.end=1.3", "output.interval=0.1"}, "statics", &c);
+  const auto m = io::read_monitor_csv(dir + "/monitors.csv");
+  const auto t = m.column("time"), torque = m.column("torque_gate_z"), angle = m.column("angle_gate"),
+             w = m.column("angular_velocity_gate");
+  const auto entries = io::read_pvd(dir + "/grains.pvd");
+  const io::VtkPolyData d = io::read_vtp(io::resolve_pvd_file(dir + "/grains.pvd", entries.back()));
+  const auto& fixed = d.point_data.get("fixed").int32;
+  const auto& radius = d.point_data.get("radius").float64;
+  const double xp = c.grains[0].pivot[0];
+  double weight_moment = 0;
+  int n_gate = 0;
+  for (std::size_t i = 0; i < d.points.size(); ++i)
+    if (fixed[i] != 0) {
+      const double mass = grain_density * std::numbers::pi * radius[i] * radius[i];
+      weight_moment += -mass * g * (d.points[i].x() - xp);
+      ++n_gate;
+    }
+  ASSERT_EQ(n_gate, 25);
+  double mean = 0, w_max = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < t.size(); ++i)
+    if (t[i] > 1.2) mean += torque[i], ++n, w_max = std::max(w_max, std::abs(w[i]));
+  ASSERT_GT(n, 50);
+  mean /= n;
+  EXPECT_GT(angle.back(), 0.3) << "pushed open (counter-clockwise: its foot moves out, +x)";
+  EXPECT_LT(w_max, 1e-3) << "at rest";
+  EXPECT_NEAR(mean + weight_moment + c.grains[0].torque, 0.0, 1e-3 * std::abs(weight_moment));
+}
