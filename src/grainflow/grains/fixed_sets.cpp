@@ -256,6 +256,18 @@ double GrainSystem<dim>::fixed_motion_speed(double dt) const {
   if (fixed_motion_.empty()) return 0.0;
   const double t = boundaries.time;
   double s = 0.0;
+  // the rotating sets' centre, inertia and extent, once per set
+  std::vector<DrivenSet> now;
+  if (driven_of_body_.size() == bodies.size())
+    for (const DrivenSet& d : driven_sets_) {
+      now.emplace_back();
+      if (!d.rotates) continue;
+      DrivenSet& n = now.back();
+      n.group = d.group;
+      n.members = d.members;
+      n.axis = d.axis;
+      measure_rotating_set(n);
+    }
   for (std::size_t b = 0; b < bodies.size(); ++b) {
     const FixedMotion* const motion = fixed_motion(int(bodies.fixed[b]) - 1);
     if (!motion) continue;
@@ -270,13 +282,12 @@ double GrainSystem<dim>::fixed_motion_speed(double dt) const {
     if (set.rotates) {
       // its present speed at its contact points, plus what the load and the torque (an imposed one, the
       // weight's and the load's about a pivot) can add within the step at the set's extent
-      DrivenSet now = set;
-      measure_rotating_set(now);
-      const double arm = (now.mass_centre - now.centre).norm();
+      const DrivenSet& n = now[std::size_t(d)];
+      const double arm = (n.mass_centre - n.centre).norm();
       const double torque =
           std::abs(m.torque) + arm * (gravity.norm() / set.inverse_mass + m.load.norm()) * (m.has_pivot ? 1.0 : 0.0);
       s = std::max(s, bodies.v[b].norm() + bodies.omega[b].norm() * bodies.extent[b] +
-                          dt * (set.inverse_mass * m.load.norm() + now.inverse_inertia * torque * now.lever) +
+                          dt * (set.inverse_mass * m.load.norm() + n.inverse_inertia * torque * n.lever) +
                           (moves ? m.velocity.norm() : 0.0));
       continue;
     }
