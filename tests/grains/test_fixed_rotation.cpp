@@ -33,6 +33,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include "grainflow/core/error.hpp"
@@ -128,6 +129,8 @@ void spin_up(int axis) {
     for (std::size_t b = a + 1; b < ids.size(); ++b, ++k)
       worst = std::max(worst, std::abs((s.bodies.x[ids[a]] - s.bodies.x[ids[b]]).norm() - d0[k]) / d0[k]);
   EXPECT_LT(worst, 1e-12) << "the set's shape is kept";
+  std::printf("%dD spin-up: w %.3g, angle %.3g relative off; distances %.3g relative off after %.2f revolutions\n", dim,
+              std::abs(w - alpha * t) / (alpha * t), std::abs(reported - angle) / angle, worst, angle / (2 * pi));
   Vec c1 = Vec::Zero();
   for (const int b : ids) c1 += s.mass(b) * s.bodies.x[b];
   c1 /= mass;
@@ -214,6 +217,8 @@ TEST(FixedRotation, PendulumSmallOscillationPeriod) {
   const double w_h = 2 / dt * std::asin(dt * big_w / 2);  // symplectic Euler's frequency
   const double expected = 2 * pi / w_h * (1 + phi0 * phi0 / 16);
   EXPECT_NEAR(period, expected, 1e-7 * expected);
+  std::printf("pendulum, small: period %.3g off the scheme's, %.3g off the continuous one\n",
+              std::abs(period - expected) / expected, (period - 2 * pi / big_w) / (2 * pi / big_w));
   const double t0 = 2 * pi / big_w;
   EXPECT_NEAR(period, t0, 2e-5 * t0) << "the continuous period, to the scheme's error (h W)^2 / 24";
 }
@@ -242,6 +247,9 @@ TEST(FixedRotation, PendulumLargeAmplitudePeriodAndEnergy) {
     if (int(k) >= int(e.size()) - 2 * per) last = std::max(last, d);
   }
   EXPECT_LT(worst, bound);
+  std::printf("pendulum, 1 rad: period %.3g off the elliptic one; |E - E0| max %.3g of the bound h max|w tau|, "
+              "first two periods %.4g, last two %.4g (of E0 %.3g)\n",
+              (period - expected) / expected, worst / bound, first, last, std::abs(e0));
   EXPECT_NEAR(last, first, 0.01 * first) << "no drift";
 }
 
@@ -299,6 +307,8 @@ TEST(FixedRotation, GrainHittingAHingedRodKeepsItsAngularMomentumAboutThePivot) 
   const Vec2 xg = c.s.bodies.x[c.grain], vg = c.s.bodies.v[c.grain];
   const double l_after = ip * w + m * (xg.x() * vg.y() - xg.y() * vg.x());
   EXPECT_NEAR(l_after, -m * c.v * d, m * tol_v * d);
+  std::printf("hinged rod impact: w %.3g relative off, %ld updates\n", std::abs(w - expected) / std::abs(expected),
+              long(rep.n_contact_updates));
   EXPECT_EQ(c.s.fixed_set_velocity(0), Vec2::Zero());
 }
 
@@ -323,6 +333,9 @@ TEST(FixedRotation, GrainHittingAFreeRodKeepsMomentumAndAngularMomentum) {
   EXPECT_NEAR(c.s.fixed_set_velocity(0).y(), q / big_m, tol_v * m / big_m);
   EXPECT_NEAR(c.s.bodies.v[c.grain].y(), v - q / m, tol_v);
   EXPECT_NEAR(c.s.fixed_set_velocity(0).x(), 0.0, 1e-15) << "frictionless: no sideways push";
+  std::printf("free rod impact: w %.3g relative off, %ld updates\n",
+              std::abs(c.s.fixed_set_angular_velocity(0) - q * d / inertia) / std::abs(q * d / inertia),
+              long(rep.n_contact_updates));
   EXPECT_NEAR(m * c.s.bodies.v[c.grain].y() + big_m * c.s.fixed_set_velocity(0).y(), m * v, 1e-12 * m * std::abs(v));
 }
 
@@ -357,6 +370,8 @@ TEST(FixedRotation, HingedPlateHoldsAGrainUnderTheBalancingTorque) {
     }
   }
   EXPECT_LT(w_max * 20 * r, 1e-6) << "at rest";
+  std::printf("hinged plate: torque %.3g relative off the grain's moment, |w| L at most %.3g m/s\n",
+              std::abs(torque / n - grain_moment) / std::abs(grain_moment), w_max * 20 * r);
   EXPECT_NEAR(torque / n, grain_moment, 1e-6 * std::abs(grain_moment));
 }
 
