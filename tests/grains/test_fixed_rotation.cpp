@@ -120,7 +120,8 @@ void spin_up(int axis) {
   const double w = s.fixed_set_angular_velocity(0);
   EXPECT_NEAR(w, alpha * t, 1e-12 * alpha * t);
   // (3D: the first body's orientation's angle, in (-2 pi, 2 pi])
-  const double reported = s.fixed_set_angle(0) + (dim == 3 ? std::round((angle - s.fixed_set_angle(0)) / (2 * pi)) * 2 * pi : 0.0);
+  const double reported =
+      s.fixed_set_angle(0) + (dim == 3 ? std::round((angle - s.fixed_set_angle(0)) / (2 * pi)) * 2 * pi : 0.0);
   EXPECT_NEAR(reported, angle, 1e-12 * angle);
   EXPECT_GT(angle, 2 * pi * 4.7);
   std::size_t k = 0;
@@ -247,9 +248,10 @@ TEST(FixedRotation, PendulumLargeAmplitudePeriodAndEnergy) {
     if (int(k) >= int(e.size()) - 2 * per) last = std::max(last, d);
   }
   EXPECT_LT(worst, bound);
-  std::printf("pendulum, 1 rad: period %.3g off the elliptic one; |E - E0| max %.3g of the bound h max|w tau|, "
-              "first two periods %.4g, last two %.4g (of E0 %.3g)\n",
-              (period - expected) / expected, worst / bound, first, last, std::abs(e0));
+  std::printf(
+      "pendulum, 1 rad: period %.3g off the elliptic one; |E - E0| max %.3g of the bound h max|w tau|, "
+      "first two periods %.4g, last two %.4g (of E0 %.3g)\n",
+      (period - expected) / expected, worst / bound, first, last, std::abs(e0));
   EXPECT_NEAR(last, first, 0.01 * first) << "no drift";
 }
 

@@ -4,7 +4,8 @@
 //   falling into a box (a torque-controlled rheometer's paddle): restarts bit for bit from a checkpoint
 //   (0.2 s -> 0.3 s; checkpoint and the last grains output compared byte for byte), reports angle_vane
 //   and angular_velocity_vane, and turns the way its torque pushes (the grains falling on it push it
-//   either way; its torque is that of 15 grains' weights at its tip); a restart that changes its torque or inertia is refused;
+//   either way; its torque is that of 15 grains' weights at its tip); a restart that changes its torque or inertia is
+//   refused;
 // - a gate hinged at a pivot, under gravity only, falls (its angle decreases: its centre of mass is to the
 //   pivot's right);
 // - bad keys are named with the file and key, and say what to do.

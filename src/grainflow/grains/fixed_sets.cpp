@@ -12,12 +12,11 @@
 // sweep's masked update, solver.cpp: the Delassus blocks here are those of the projected inverse
 // mass, W = H_o M_o^-1 H_o^T + (1/M) F^T P F, P the free axes' projector). After the solve its
 // velocity is copied to the set's other bodies, so they move together bit for bit.
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
-
-#include <Eigen/Geometry>
 
 #include "grainflow/core/error.hpp"
 #include "grainflow/grains/grain_system.hpp"
@@ -423,8 +422,8 @@ void GrainSystem<dim>::setup_driven_contacts() {
     const Vec pw = f * k.impulse;
     bodies.v[std::size_t(rep)] += (on_a ? 1.0 : -1.0) * d.inverse_mass * pw.cwiseProduct(d.free_mask);
     if (d.rotates)
-      bodies.omega[std::size_t(rep)] += (on_a ? 1.0 : -1.0) * d.inverse_inertia *
-                                        d.axis.dot(D::cross_to_spin(on_a ? k.ra : k.rb, pw)) * d.axis;
+      bodies.omega[std::size_t(rep)] +=
+          (on_a ? 1.0 : -1.0) * d.inverse_inertia * d.axis.dot(D::cross_to_spin(on_a ? k.ra : k.rb, pw)) * d.axis;
     (on_a ? hd.a : hd.b) = rep;
   }
 }

@@ -173,8 +173,9 @@ void GrainSetCase::describe(config::Visitor& v) {
   v.value("tag", tag,
           {.doc = "fixed sets: the name under which monitors.csv reports the force and torque the free grains exert "
                   "on the set's bodies (columns force_<tag>_x..., torque_<tag>_z or _x, _y, _z; the torque is the sum "
-                  "of each body's about its own centre, a freely rotating set's about its centre of mass or pivot); sets with one tag are summed; empty = grains<index> (e.g. "
-                  "grains0); must differ from the boundaries' names"});
+                  "of each body's about its own centre, a freely rotating set's about its centre of mass or "
+                  "pivot); sets with one tag are summed; empty = grains<index> (e.g. grains0); must differ from the "
+                  "boundaries' names"});
   v.check("tag", tag.empty() || fixed, "= \"" + tag + "\" is given but the set is not fixed (fixed = false)",
           "tags name fixed sets in the force report: set fixed = true, or remove tag");
   v.value("motion_start", motion_start,
@@ -465,7 +466,10 @@ void Case::validate() const {
       if (!g.free_rotation) {
         if (!g.pivot.empty() || g.torque != 0 || g.inertia != 0 || g.rotation_axis != "z")
           fail(*this,
-               k + (!g.pivot.empty() ? "pivot" : g.torque != 0 ? "torque" : g.inertia != 0 ? "inertia" : "rotation_axis"),
+               k + (!g.pivot.empty()  ? "pivot"
+                    : g.torque != 0   ? "torque"
+                    : g.inertia != 0  ? "inertia"
+                                      : "rotation_axis"),
                "is given but the set does not rotate freely (free_rotation = false)",
                "set free_rotation = true, or remove pivot, torque, inertia and rotation_axis");
       } else {
