@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <string>
 
 #include "grainflow/core/error.hpp"
@@ -136,4 +137,45 @@ TEST(FixedRotationRun, BadKeysAreNamed) {
   expect({"contact.rolling_friction=0.1"}, "grains[0].free_rotation", "rolling resistance");
   expect({"fluid.mesh=\"channel.msh\""}, "grains[0].free_rotation", "coupled case");
   expect({"periodic.x=[0.0, 0.04]"}, "grains[0].free_rotation", "periodic along x");
+}
+
+// 3D through the case file: a row of spheres along z turning about y (rotation_axis = "y") through its
+// centre of mass under a torque, on nothing: angular_velocity_rod = T t / I to round-off (1e-12 relative),
+// I = sum (2/5 m r^2 + m |r_i,perp|^2) from the first output's centres.
+TEST(FixedRotationRun, RodAboutYIn3DSpinsUpAtTorqueOverInertia) {
+  const char* rod = R"(dim = 3
+[time]
+dt = 1e-3
+end = 0.05
+[output]
+interval = 0.05
+checkpoint_interval = 0
+[[grains]]
+generator = "lattice"
+min = [-0.001, -0.001, 0.0]
+max = [0.001, 0.001, 0.01]
+radius = 1e-3
+fixed = true
+free_rotation = true
+rotation_axis = "y"
+torque = 1e-6
+tag = "rod"
+)";
+  const std::string a = scratch("rod3d");
+  sim::run_case(sim::load_case_text(rod, "rod.toml"), quiet(a));
+  const auto m = io::read_monitor_csv(a + "/monitors.csv");
+  const auto w = m.column("angular_velocity_rod"), t = m.column("time");
+  // the spheres as the lattice placed them (the first output, t = 0)
+  const auto entries = io::read_pvd(a + "/grains.pvd");
+  const io::VtkPolyData d = io::read_vtp(io::resolve_pvd_file(a + "/grains.pvd", entries.front()));
+  ASSERT_EQ(entries.front().time, 0.0);
+  const double mass = 2500 * 4.0 / 3.0 * std::numbers::pi * 1e-9;
+  double xc = 0, zc = 0, inertia = 0;
+  const std::size_t n = d.points.size();
+  ASSERT_GE(n, 3u);
+  for (std::size_t i = 0; i < n; ++i) xc += d.points[i].x() / double(n), zc += d.points[i].z() / double(n);
+  for (std::size_t i = 0; i < n; ++i)
+    inertia += 0.4 * mass * 1e-6 + mass * (std::pow(d.points[i].x() - xc, 2) + std::pow(d.points[i].z() - zc, 2));
+  EXPECT_NEAR(w.back(), 1e-6 / inertia * t.back(), 1e-12 * 1e-6 / inertia * t.back());
+  EXPECT_GT(m.column("angle_rod").back(), 0.0);
 }
