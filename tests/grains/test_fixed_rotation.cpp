@@ -140,7 +140,15 @@ void spin_up(int axis) {
     EXPECT_NEAR((s.bodies.v[b] - Dim<dim>::spin_cross(s.bodies.omega[b], Vec(s.bodies.x[b] - c1))).norm(), 0.0,
                 1e-12 * w * 0.02);
   }
-  // the orientation of each body turned by the set's angle: body 0's offset from the centre, turned back
+  // each body's orientation relative to the first body's stays what it was (all unturned: the identity),
+  // to round-off (1e-12 rad): the bodies turn together
+  for (const int b : ids) {
+    if constexpr (dim == 2) {
+      EXPECT_NEAR(s.bodies.q[b] - s.bodies.q[ids[0]], 0.0, 1e-12);
+    } else {
+      EXPECT_NEAR(s.bodies.q[ids[0]].angularDistance(s.bodies.q[b]), 0.0, 1e-12);
+    }
+  }
   EXPECT_NEAR(s.fixed_set_velocity(0).norm(), 0.0, 1e-12 * w * 0.02);
 }
 
@@ -397,13 +405,174 @@ TEST(FixedRotation, BadRotationsAreRefused) {
   GrainSystem<3>::FixedMotion m3;
   m3.free_rotation = true;
   m3.rotation_axis = 2;
+  // its initial angular velocity is its bodies' (a case's angular_velocity sets them): the motion's is refused,
+  // along the axis too
   m3.angular_velocity = Vec3(1, 0, 0);
-  EXPECT_NE(error_of([&] { s3.set_fixed_motion(0, m3); }).find("not along its axis"), std::string::npos);
+  EXPECT_NE(error_of([&] { s3.set_fixed_motion(0, m3); }).find("given an angular velocity"), std::string::npos);
   m3.angular_velocity = Vec3(0, 0, 1);
-  s3.set_fixed_motion(0, m3);  // along z: accepted
+  EXPECT_NE(error_of([&] { s3.set_fixed_motion(0, m3); }).find("bodies' angular velocity"), std::string::npos);
+  m3.angular_velocity = Vec3::Zero();
+  s3.set_fixed_motion(0, m3);
   PeriodicBox<3> box;
   box.axis[0] = true;
   box.lo[0] = -0.01;
   box.hi[0] = 0.01;
   EXPECT_NE(error_of([&] { s3.set_periodic(box); }).find("periodic axis x"), std::string::npos);
+}
+
+// A 3D set whose bodies lie at different heights along its axis (y), turned about it through its centre
+// of mass under T = 10 I: I counts each body's distance from the axis, I = sum (2/5 m r^2 + m |r_perp|^2)
+// (parallel-axis theorem, Goldstein), not its distance from the centre; w = T t / I to round-off
+// (1e-12 relative).
+TEST(FixedRotation, SetExtendingAlongItsAxisHasInertiaFromThePerpendicularDistance) {
+  GrainSystem<3> s;
+  s.gravity = Vec3::Zero();
+  const double r = 1e-3;
+  std::vector<int> ids;
+  for (const Vec3& x : {Vec3(0, 0, 0), Vec3(2 * r, 0, 0), Vec3(2 * r, 4 * r, 0), Vec3(0, 8 * r, 2 * r)}) {
+    ids.push_back(s.add_grain(x, r, rho, 0));
+    s.set_fixed_group(ids.back(), 0);
+  }
+  double mass = 0, inertia = 0;
+  Vec3 c = Vec3::Zero();
+  for (const int b : ids) mass += s.mass(b), c += s.mass(b) * s.bodies.x[b];
+  c /= mass;
+  for (const int b : ids) {
+    Vec3 d = s.bodies.x[b] - c;
+    d[1] = 0;
+    inertia += 0.4 * s.mass(b) * r * r + s.mass(b) * d.squaredNorm();
+  }
+  GrainSystem<3>::FixedMotion m;
+  m.free_rotation = true;
+  m.rotation_axis = 1;
+  m.torque = 10 * inertia;
+  s.set_fixed_motion(0, m);
+  for (int k = 0; k < 100; ++k) s.step(1e-3);
+  EXPECT_NEAR(s.fixed_set_angular_velocity(0), 10 * s.time, 1e-12 * 10 * s.time);
+}
+
+// A cluster of three spheres along the diagonal of the xy plane turned about x (not one of its principal
+// axes) through its centre under T = 10 I_xx: its inertia about x is the xx component of its tensor,
+// I_xx = sum m (2/5 r^2 + y^2 + z^2) (the axis turned into the cluster's principal frame); w = T t / I_xx
+// to round-off (1e-12 relative), and its particles keep their distances from the axis and their x
+// (1e-12 m, 1e-9 of r).
+TEST(FixedRotation, ClusterTurnsAboutANonPrincipalAxisWithItsTensorsComponent) {
+  GrainSystem<3> s;
+  s.gravity = Vec3::Zero();
+  const double r = 1e-3;
+  std::vector<Vec3> centres;
+  for (int k = -1; k <= 1; ++k) centres.push_back(Vec3(2 * r * k, 2 * r * k, 0) / std::sqrt(2.0));
+  const int b = s.add_cluster(centres, {r, r, r}, rho, 0);
+  s.set_fixed_group(b, 0);
+  const double mp = rho * 4.0 / 3.0 * pi * r * r * r;
+  double ixx = 0;  // about x through the centre: y^2 + z^2
+  for (const Vec3& x : centres) ixx += mp * (0.4 * r * r + x.y() * x.y() + x.z() * x.z());
+  GrainSystem<3>::FixedMotion m;
+  m.free_rotation = true;
+  m.rotation_axis = 0;
+  m.torque = 10 * ixx;
+  s.set_fixed_motion(0, m);
+  for (int k = 0; k < 100; ++k) s.step(1e-3);
+  EXPECT_NEAR(s.fixed_set_angular_velocity(0), 10 * s.time, 1e-12 * 10 * s.time);
+  for (std::size_t p = 0; p < s.n_particles(); ++p) {
+    const Vec3 x = s.particle_position(int(p));
+    EXPECT_NEAR(std::hypot(x.y(), x.z()), std::hypot(centres[p].y(), centres[p].z()), 1e-12);
+    EXPECT_NEAR(x.x(), centres[p].x(), 1e-12);
+  }
+}
+
+// A rod of 5 disks hanging from a pivot, no gravity, a load F along x at its centre of mass (0, -6 r)
+// below the pivot: the load's moment about the pivot, 6 r F, turns it, w = h 6 r F / I_p after one
+// sub-step of h (I_p = sum (m r^2 / 2 + m l^2)), to round-off (1e-12 relative).
+TEST(FixedRotation, LoadAtTheCentreOfMassTurnsASetAboutItsPivot) {
+  GrainSystem<2> s;
+  s.gravity = Vec2::Zero();
+  const double r = 1e-3, load = 1e-3, h = 1e-4;
+  double ip = 0;
+  for (int k = 1; k <= 5; ++k) {
+    const int b = s.add_grain(Vec2(0, -2 * r * k), r, rho, 0);
+    s.set_fixed_group(b, 0);
+    ip += s.mass(b) * (0.5 * r * r + 4 * r * r * k * k);
+  }
+  GrainSystem<2>::FixedMotion m;
+  m.free_rotation = true;
+  m.has_pivot = true;
+  m.pivot = Vec2::Zero();
+  m.load = Vec2(load, 0);
+  s.set_fixed_motion(0, m);
+  const StepReport rep = s.step(h);
+  ASSERT_EQ(rep.n_substeps, 1);
+  const double expected = h * 6 * r * load / ip;
+  EXPECT_NEAR(s.fixed_set_angular_velocity(0), expected, 1e-12 * expected);
+}
+
+// As GrainHittingAHingedRodKeepsItsAngularMomentumAboutThePivot with the grain added first, so that the
+// rod is the contact's second body: the lever arm from the pivot and the set's rotational Delassus term
+// on that side. The rod leaves with w = -m v d / (I_p + m d^2) (angular momentum about the pivot kept),
+// solved by the contact's first update (at most 2), its contact point's velocity to tol / h = 1e-6 m/s.
+TEST(FixedRotation, GrainHittingAHingedRodAsBodyB) {
+  GrainSystem<2> s;
+  s.gravity = Vec2::Zero();
+  const double r = 1e-3, v = 0.1;
+  const int grain = s.add_grain(Vec2(2 * r * 5, 2 * r), r, rho, 0, Vec2(0, -v));
+  std::vector<int> rod;
+  for (int k = 0; k < 7; ++k) {
+    rod.push_back(s.add_grain(Vec2(2 * r * k, 0), r, rho, 0));
+    s.set_fixed_group(rod.back(), 0);
+  }
+  s.set_friction(0, 0, 0.0);
+  s.parameters.relaxation = 1.0;
+  GrainSystem<2>::FixedMotion m;
+  m.free_rotation = true;
+  m.has_pivot = true;
+  m.pivot = Vec2::Zero();
+  s.set_fixed_motion(0, m);
+  const double mg = s.mass(grain), d = 2 * r * 5;
+  double ip = 0;
+  for (int k = 0; k < 7; ++k) ip += s.mass(rod[k]) * (0.5 * r * r + 4 * r * r * k * k);
+  const StepReport rep = s.step(1e-3);
+  EXPECT_LE(rep.n_contact_updates, 2) << "the exact Delassus block";
+  const double expected = -mg * v * d / (ip + mg * d * d);
+  EXPECT_NEAR(s.fixed_set_angular_velocity(0) * d, expected * d, 1e-6);
+}
+
+// A rod of 7 disks spinning at w about its centre of mass, its bodies' velocities 0 (as a case's
+// angular_velocity builds it): the sub-step rule (solver.cpp: n >= 8 v_max dt / r_min) counts its
+// rigid speed at its tip, w (6 r + r), from its first step on.
+TEST(FixedRotation, SubStepsCountASpinningSetsTipSpeed) {
+  GrainSystem<2> s;
+  s.gravity = Vec2::Zero();
+  const double r = 1e-3, w = 100.0, dt = 1e-3;
+  for (int k = 0; k < 7; ++k) s.set_fixed_group(s.add_grain(Vec2(2 * r * k, 0), r, rho, 0), 0);
+  GrainSystem<2>::FixedMotion m;
+  m.free_rotation = true;
+  s.set_fixed_motion(0, m);
+  for (int k = 0; k < 7; ++k) s.bodies.omega[k] = Dim<2>::Spin::Constant(w);
+  const int expected = int(std::ceil(8 * w * (6 * r + r) * dt / r));
+  for (int k = 0; k < 3; ++k) {
+    const StepReport rep = s.step(dt);
+    EXPECT_GE(rep.n_substeps, expected) << "step " << k;
+  }
+  EXPECT_NEAR(s.fixed_set_angular_velocity(0), w, 1e-12 * w);
+}
+
+// A rod of 7 disks at rest under the torque T = 1e5 I about its centre of mass: within a step of 1e-3 s its
+// tip (7 r from the centre) can reach h T / I x 7 r = 0.7 m/s, which the sub-step rule counts (solver.cpp:
+// n >= 8 v_max dt / r_min): at least ceil(8 x 0.7 x 1e-3 / r) = 6 sub-steps (1 at rest).
+TEST(FixedRotation, SubStepsCountATorquesAngularAcceleration) {
+  GrainSystem<2> s;
+  s.gravity = Vec2::Zero();
+  const double r = 1e-3;
+  double inertia = 0;
+  for (int k = 0; k < 7; ++k) {
+    const int b = s.add_grain(Vec2(2 * r * k, 0), r, rho, 0);
+    s.set_fixed_group(b, 0);
+    inertia += s.mass(b) * (0.5 * r * r + std::pow(2 * r * (k - 3), 2));
+  }
+  GrainSystem<2>::FixedMotion m;
+  m.free_rotation = true;
+  m.torque = 1e5 * inertia;
+  s.set_fixed_motion(0, m);
+  const StepReport rep = s.step(1e-3);
+  EXPECT_GE(rep.n_substeps, int(std::ceil(8 * 1e5 * 1e-3 * 7 * r * 1e-3 / r)));
 }

@@ -34,6 +34,22 @@ auto rotation_axis_of(const Motion& m) {
   n[n.size() == 1 ? 0 : m.rotation_axis] = 1.0;
   return n;
 }
+
+// The mass-weighted sum of values[b] over the bodies b of `members` (a body of inverse mass 0 weighs
+// 0) and, in `mass`, their mass.
+template <class Vec, class Members>
+Vec mass_weighted_sum(const std::vector<double>& inverse_mass, const std::vector<Vec>& values, const Members& members,
+                      double& mass) {
+  Vec sum = Vec::Zero();
+  mass = 0.0;
+  for (const int b : members) {
+    const double im = inverse_mass[std::size_t(b)];
+    const double mb = im > 0.0 ? 1.0 / im : 0.0;
+    sum += mb * values[std::size_t(b)];
+    mass += mb;
+  }
+  return sum;
+}
 }  // namespace
 
 template <int dim>
@@ -66,10 +82,10 @@ void GrainSystem<dim>::set_fixed_motion(int group, const FixedMotion& motion) {
     if (dim == 3 && (motion.rotation_axis < 0 || motion.rotation_axis > 2))
       throw Error("rotation axis " + std::to_string(motion.rotation_axis) + " is not 0, 1 or 2", where,
                   "give the axis as x, y or z");
-    const Spin n = rotation_axis_of(motion);
-    if (motion.angular_velocity != Spin(motion.angular_velocity.dot(n) * n))
-      throw Error("the angular velocity of a freely rotating set is not along its axis", where,
-                  "give only the component along the rotation axis (its initial angular velocity)");
+    if (motion.angular_velocity != Spin::Zero())
+      throw Error("a freely rotating set is given an angular velocity", where,
+                  "a freely rotating set starts at its bodies' angular velocity (bodies.omega; a case's "
+                  "angular_velocity): remove the motion's");
     if (motion.has_pivot && (motion.any_free() || motion.velocity != Vec::Zero()))
       throw Error("a set rotating about a pivot has free axes or a velocity", where,
                   "a pivot (a hinge) does not move: remove free and velocity, or the pivot to turn about "
@@ -129,7 +145,7 @@ void GrainSystem<dim>::update_driven_sets() {
     if (fixed_motion_[g].free_rotation) {
       d.rotates = true;
       d.axis = rotation_axis_of(fixed_motion_[g]);
-      measure_rotating_set(d);  // refuses a set with no inertia
+      d.take(measure_rotating_set(d));  // refuses a set with no inertia
     }
     driven_sets_.push_back(std::move(d));
   }
@@ -139,14 +155,8 @@ template <int dim>
 typename GrainSystem<dim>::Vec GrainSystem<dim>::fixed_set_position(int group) const {
   const FixedMotion* const m = fixed_motion(group);
   if (m && m->free_rotation) {  // the centre of mass (the velocity's point: fixed_set_velocity)
-    Vec mx = Vec::Zero();
     double mass = 0.0;
-    for (std::size_t b = 0; b < bodies.size(); ++b)
-      if (bodies.fixed[b] == group + 1) {
-        const double mb = bodies.inverse_mass[b] > 0.0 ? 1.0 / bodies.inverse_mass[b] : 0.0;
-        mx += mb * bodies.x[b];
-        mass += mb;
-      }
+    const Vec mx = mass_weighted_sum(bodies.inverse_mass, bodies.x, group_members(group), mass);
     if (mass > 0.0) return Vec(mx / mass);
   }
   Vec sum = Vec::Zero();
@@ -160,14 +170,8 @@ template <int dim>
 typename GrainSystem<dim>::Vec GrainSystem<dim>::fixed_set_velocity(int group) const {
   const FixedMotion* const m = fixed_motion(group);
   if (m && m->free_rotation && !m->has_pivot) {  // the centre of mass's: the mass-weighted mean
-    Vec mv = Vec::Zero();
     double mass = 0.0;
-    for (std::size_t b = 0; b < bodies.size(); ++b)
-      if (bodies.fixed[b] == group + 1) {
-        const double mb = bodies.inverse_mass[b] > 0.0 ? 1.0 / bodies.inverse_mass[b] : 0.0;
-        mv += mb * bodies.v[b];
-        mass += mb;
-      }
+    const Vec mv = mass_weighted_sum(bodies.inverse_mass, bodies.v, group_members(group), mass);
     return mass > 0.0 ? Vec(mv / mass) : Vec::Zero();
   }
   if (m && m->has_pivot) return Vec::Zero();
@@ -207,25 +211,29 @@ double GrainSystem<dim>::fixed_set_angle(int group) const {
 // extent, from the bodies' present positions and orientations: a function of the state only, so a
 // restarted run recomputes the same values.
 template <int dim>
-void GrainSystem<dim>::measure_rotating_set(DrivenSet& d) const {
+std::vector<int> GrainSystem<dim>::group_members(int group) const {
+  std::vector<int> members;
+  for (std::size_t b = 0; b < bodies.size(); ++b)
+    if (bodies.fixed[b] == group + 1) members.push_back(int(b));
+  return members;
+}
+
+template <int dim>
+typename GrainSystem<dim>::RotationMeasure GrainSystem<dim>::measure_rotating_set(const DrivenSet& d) const {
   const FixedMotion& m = fixed_motion_[std::size_t(d.group)];
   double mass = 0.0;
-  Vec mx = Vec::Zero();
-  for (const int b : d.members) {
-    const double mb = bodies.inverse_mass[std::size_t(b)] > 0.0 ? 1.0 / bodies.inverse_mass[std::size_t(b)] : 0.0;
-    mx += mb * bodies.x[std::size_t(b)];
-    mass += mb;
-  }
+  const Vec mx = mass_weighted_sum(bodies.inverse_mass, bodies.x, d.members, mass);
   if (!(mass > 0.0))
     throw Error("the set's grains have no mass", "fixed group " + std::to_string(d.group),
                 "a freely rotating set needs grains with a density");
-  d.mass_centre = mx / mass;
-  d.centre = m.has_pivot ? m.pivot : d.mass_centre;
+  RotationMeasure out;
+  out.mass_centre = mx / mass;
+  out.centre = m.has_pivot ? m.pivot : out.mass_centre;
   double inertia = 0.0, lever = 0.0;
   for (const int b : d.members) {
     const std::size_t i = std::size_t(b);
     const double mb = bodies.inverse_mass[i] > 0.0 ? 1.0 / bodies.inverse_mass[i] : 0.0;
-    const Vec r = bodies.x[i] - d.centre;
+    const Vec r = bodies.x[i] - out.centre;
     double own = 0.0, r_perp2 = 0.0;
     if constexpr (dim == 2) {
       own = bodies.inverse_inertia[i][0] > 0.0 ? 1.0 / bodies.inverse_inertia[i][0] : 0.0;
@@ -243,8 +251,17 @@ void GrainSystem<dim>::measure_rotating_set(DrivenSet& d) const {
   if (!(inertia > 0.0))
     throw Error("the set's moment of inertia about its axis is 0", "fixed group " + std::to_string(d.group),
                 "give its inertia");
-  d.inverse_inertia = 1.0 / inertia;
-  d.lever = lever;
+  out.inverse_inertia = 1.0 / inertia;
+  out.lever = lever;
+  return out;
+}
+
+template <int dim>
+void GrainSystem<dim>::DrivenSet::take(const RotationMeasure& n) {
+  centre = n.centre;
+  mass_centre = n.mass_centre;
+  inverse_inertia = n.inverse_inertia;
+  lever = n.lever;
 }
 
 // The imposed velocities over the coming sub-step [t, t + h]: the motion's velocity times the part of
@@ -255,17 +272,28 @@ double GrainSystem<dim>::fixed_motion_speed(double dt) const {
   if (fixed_motion_.empty()) return 0.0;
   const double t = boundaries.time;
   double s = 0.0;
-  // the rotating sets' centre, inertia and extent, once per set
-  std::vector<DrivenSet> now;
+  // a rotating set, once: its rigid speed at its contact points, |v_c| + |w| lever (v_c the mass-weighted
+  // mean of its bodies' velocities, 0 about a pivot; lever its extent about its centre: not the bodies'
+  // own speeds, which for a set built with an angular velocity are not yet the rigid motion's), plus
+  // what the load and the torque (an imposed one, the weight's and the load's about a pivot) can add
+  // within the step at that extent, and its imposed velocity if it moves
   if (driven_of_body_.size() == bodies.size())
-    for (const DrivenSet& d : driven_sets_) {
-      now.emplace_back();
-      if (!d.rotates) continue;
-      DrivenSet& n = now.back();
-      n.group = d.group;
-      n.members = d.members;
-      n.axis = d.axis;
-      measure_rotating_set(n);
+    for (const DrivenSet& set : driven_sets_) {
+      if (!set.rotates) continue;
+      const FixedMotion& m = fixed_motion_[std::size_t(set.group)];
+      const bool moves = m.start < t + dt && m.end > t;
+      const RotationMeasure n = measure_rotating_set(set);
+      Vec vc = Vec::Zero();
+      if (!m.has_pivot) {
+        double mass = 0.0;
+        vc = mass_weighted_sum(bodies.inverse_mass, bodies.v, set.members, mass) / mass;
+      }
+      const double arm = (n.mass_centre - n.centre).norm();
+      const double torque =
+          std::abs(m.torque) + arm * (gravity.norm() / set.inverse_mass + m.load.norm()) * (m.has_pivot ? 1.0 : 0.0);
+      s = std::max(s, vc.norm() + bodies.omega[std::size_t(set.members[0])].norm() * n.lever +
+                          dt * (set.inverse_mass * m.load.norm() + n.inverse_inertia * torque * n.lever) +
+                          (moves ? m.velocity.norm() : 0.0));
     }
   for (std::size_t b = 0; b < bodies.size(); ++b) {
     const FixedMotion* const motion = fixed_motion(int(bodies.fixed[b]) - 1);
@@ -278,18 +306,7 @@ double GrainSystem<dim>::fixed_motion_speed(double dt) const {
       continue;
     }
     const DrivenSet& set = driven_sets_[std::size_t(d)];
-    if (set.rotates) {
-      // its present speed at its contact points, plus what the load and the torque (an imposed one, the
-      // weight's and the load's about a pivot) can add within the step at the set's extent
-      const DrivenSet& n = now[std::size_t(d)];
-      const double arm = (n.mass_centre - n.centre).norm();
-      const double torque =
-          std::abs(m.torque) + arm * (gravity.norm() / set.inverse_mass + m.load.norm()) * (m.has_pivot ? 1.0 : 0.0);
-      s = std::max(s, bodies.v[b].norm() + bodies.omega[b].norm() * bodies.extent[b] +
-                          dt * (set.inverse_mass * m.load.norm() + n.inverse_inertia * torque * n.lever) +
-                          (moves ? m.velocity.norm() : 0.0));
-      continue;
-    }
+    if (set.rotates) continue;  // above
     Vec v = bodies.v[b];  // its free components; the imposed ones at their speed if it moves
     for (int k = 0; k < dim; ++k)
       v[k] = m.free[k] ? std::abs(v[k]) + dt * std::abs(set.inverse_mass * m.load[k]) : (moves ? std::abs(m.velocity[k]) : 0.0);
@@ -324,17 +341,11 @@ void GrainSystem<dim>::begin_fixed_motions(double h) {
       // get the sub-step's external impulses: v_c* = v_c + h (g + F/M) along the free axes, the
       // imposed velocity along the others; w* = w + h T / I, T the torque plus, about a pivot, the
       // moment of the weight and the load at the centre of mass
-      measure_rotating_set(d);
+      d.take(measure_rotating_set(d));
       Vec vc = Vec::Zero();
       if (!m.has_pivot) {
         double mass = 0.0;
-        for (const int b : d.members) {
-          const double im = bodies.inverse_mass[std::size_t(b)];
-          const double mb = im > 0.0 ? 1.0 / im : 0.0;
-          vc += mb * bodies.v[std::size_t(b)];
-          mass += mb;
-        }
-        vc /= mass;
+        vc = mass_weighted_sum(bodies.inverse_mass, bodies.v, d.members, mass) / mass;
       }
       for (int k = 0; k < dim; ++k)
         vc[k] = m.free[k] ? vc[k] + h * (gravity[k] + d.inverse_mass * m.load[k]) : fraction_of(m) * m.velocity[k];

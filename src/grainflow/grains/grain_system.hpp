@@ -335,7 +335,8 @@ class GrainSystem {
     // under the constant torque `torque` about that axis [N m; 2D: N m/m], its contacts, and about a
     // pivot the moment of its weight (mass x gravity) and load at its centre of mass, with the moment
     // of inertia `inertia` [kg m^2; 2D: kg m^2/m] (0: its bodies', sum of I_i + m_i |r_i,perp|^2);
-    // angular_velocity, along the axis only, is its initial angular velocity.
+    // Its initial angular velocity is its bodies' (bodies.omega, which a case's angular_velocity sets;
+    // the motion is set again after a checkpoint is loaded): angular_velocity must be 0.
     bool free_rotation = false;
     int rotation_axis = 2;
     bool has_pivot = false;
@@ -353,12 +354,16 @@ class GrainSystem {
                ? &fixed_motion_[std::size_t(group)]
                : nullptr;
   }
-  // A free group's mean centre of its bodies [m] and its (shared) velocity [m/s] (a freely rotating
-  // group's: its centre of mass and that point's velocity; 0 about a pivot).
+  // A free group's mean centre of its bodies [m] and its (shared) velocity [m/s]; a freely rotating
+  // group's: its centre of mass and that point's velocity (the velocity 0 about a pivot).
   Vec fixed_set_position(int group) const;
   Vec fixed_set_velocity(int group) const;
-  // A freely rotating group's angular velocity about its axis [rad/s] and angle (its first body's
-  // orientation about the axis: 2D the accumulated angle, 3D in (-2 pi, 2 pi]) [rad]; 0 for others.
+  // A freely rotating group's angular velocity about its axis [rad/s] and angle [rad], 0 for others. The
+  // angle is its first body's orientation about the axis: in 2D the body's accumulated angle q (0 at
+  // the start for a body built unturned); in 3D 2 atan2(q.n, q_w), q the first body's orientation
+  // quaternion, n the axis: its turn about n only if q is a rotation about n, defined mod 4 pi in
+  // (-2 pi, 2 pi], and for a cluster (whose q is its principal frame) offset by that frame's angle at
+  // the start. Integrate fixed_set_angular_velocity for the angle turned.
   double fixed_set_angular_velocity(int group) const;
   double fixed_set_angle(int group) const;
 
@@ -483,6 +488,12 @@ class GrainSystem {
   // group's first body; empty when no group is driven).
   std::vector<FixedMotion> fixed_motion_;
   std::vector<unsigned char> fixed_motion_set_;
+  // a rotating set's centre of rotation, centre of mass, inverse inertia about its axis and extent
+  // about its centre (measure_rotating_set)
+  struct RotationMeasure {
+    Vec centre = Vec::Zero(), mass_centre = Vec::Zero();
+    double inverse_inertia = 0.0, lever = 0.0;
+  };
   struct DrivenSet {
     int group;
     std::vector<int> members;
@@ -496,6 +507,7 @@ class GrainSystem {
     Vec centre = Vec::Zero(), mass_centre = Vec::Zero(), centre_velocity = Vec::Zero();
     double inverse_inertia = 0.0, lever = 0.0;
     std::vector<Vec> moved;
+    void take(const RotationMeasure& n);
   };
   std::vector<DrivenSet> driven_sets_;
   std::vector<int> driven_of_body_;  // index in driven_sets_, -1
@@ -512,7 +524,8 @@ class GrainSystem {
   // A rotating set's centre, mass centre, inverse inertia and extent from its bodies' present state
   // (fixed_sets.cpp); the poses of the rotating sets after a sub-step of h (integrate_positions: rigid
   // rotations of their bodies about the centre; false when no set rotates), then put in place.
-  void measure_rotating_set(DrivenSet& d) const;
+  RotationMeasure measure_rotating_set(const DrivenSet& d) const;
+  std::vector<int> group_members(int group) const;  // the bodies of fixed group `group`
   bool move_rotating_sets(double h);
   void place_rotating_sets(double h);
 

@@ -467,7 +467,8 @@ void set_fixed_motions(const Case& c, grains::GrainSystem<dim>& system) {
     const int group = int(std::find(fixed_tags.begin(), fixed_tags.end(), c.fixed_set_tag(i)) - fixed_tags.begin());
     typename grains::GrainSystem<dim>::FixedMotion m;
     m.velocity = to_vec<dim>(g.velocity);
-    for (std::size_t k = 0; k < g.angular_velocity.size(); ++k) m.angular_velocity[int(k)] = g.angular_velocity[k];
+    if (!g.free_rotation)  // a freely rotating set starts at its bodies' angular velocity (build_grain_set)
+      for (std::size_t k = 0; k < g.angular_velocity.size(); ++k) m.angular_velocity[int(k)] = g.angular_velocity[k];
     if (g.motion_start > 0) m.start = g.motion_start;
     if (g.motion_end > 0) m.end = g.motion_end;
     for (const auto& a : g.free) m.free[std::size_t(a[0] - 'x')] = true;
