@@ -46,6 +46,16 @@ inline std::string slurp(const std::string& path) {
   return s.str();
 }
 
+// Expects files a and b to hold the same bytes (naming the first that differs).
+inline void expect_same_bytes(const std::string& a, const std::string& b) {
+  const std::string ca = slurp(a), cb = slurp(b);
+  ASSERT_FALSE(ca.empty()) << a;
+  ASSERT_EQ(ca.size(), cb.size()) << a << " vs " << b;
+  std::size_t first = 0;
+  while (first < ca.size() && ca[first] == cb[first]) ++first;
+  EXPECT_EQ(first, ca.size()) << a << " and " << b << " differ from byte " << first;
+}
+
 inline sim::RunSettings quiet(const std::string& dir) {
   sim::RunSettings s;
   s.output_dir = dir;

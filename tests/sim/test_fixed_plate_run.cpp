@@ -27,6 +27,7 @@ using namespace grainflow;
 
 namespace {
 
+using test_support::expect_same_bytes;
 using test_support::quiet;
 using test_support::scratch;
 using test_support::slurp;
@@ -81,15 +82,6 @@ load = [0.0, -2.0]
 mass = 1e-3
 tag = "plate"
 )";
-
-void expect_same_bytes(const std::string& a, const std::string& b) {
-  const std::string ca = slurp(a), cb = slurp(b);
-  ASSERT_FALSE(ca.empty()) << a;
-  ASSERT_EQ(ca.size(), cb.size()) << a << " vs " << b;
-  std::size_t first = 0;
-  while (first < ca.size() && ca[first] == cb[first]) ++first;
-  EXPECT_EQ(first, ca.size()) << a << " and " << b << " differ from byte " << first;
-}
 
 }  // namespace
 

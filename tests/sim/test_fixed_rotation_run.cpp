@@ -27,6 +27,7 @@ using namespace grainflow;
 
 namespace {
 
+using test_support::expect_same_bytes;
 using test_support::quiet;
 using test_support::scratch;
 using test_support::slurp;
@@ -73,15 +74,6 @@ min = [0.0, 0.0]
 max = [0.04, 0.04]
 )";
 
-void expect_same_bytes(const std::string& a, const std::string& b) {
-  const std::string ca = slurp(a), cb = slurp(b);
-  ASSERT_FALSE(ca.empty()) << a;
-  ASSERT_EQ(ca.size(), cb.size()) << a << " vs " << b;
-  std::size_t first = 0;
-  while (first < ca.size() && ca[first] == cb[first]) ++first;
-  EXPECT_EQ(first, ca.size()) << a << " and " << b << " differ from byte " << first;
-}
-
 }  // namespace
 
 TEST(FixedRotationRun, VaneAtImposedTorqueRestartsBitForBit) {
@@ -127,6 +119,10 @@ TEST(FixedRotationRun, BadKeysAreNamed) {
     EXPECT_NE(e.find(what), std::string::npos) << e;
   };
   expect({"grains[1].free_rotation=true"}, "grains[1].free_rotation", "is not fixed");
+  expect({"grains[1].torque=1.0"}, "grains[1].torque", "is not fixed");
+  expect({"grains[1].pivot=[0.01, 0.01]"}, "grains[1].pivot", "is not fixed");
+  expect({"grains[1].inertia=1e-6"}, "grains[1].inertia", "is not fixed");
+  expect({"grains[1].rotation_axis=\"x\""}, "grains[1].rotation_axis", "is not fixed");
   expect({"grains[0].free_rotation=false"}, "grains[0].torque", "does not rotate freely");
   expect({"grains[0].rotation_axis=\"x\""}, "grains[0].rotation_axis", "2D case");
   expect({"grains[0].pivot=[0.01]"}, "grains[0].pivot", "2 entries");
@@ -178,4 +174,59 @@ tag = "rod"
     inertia += 0.4 * mass * 1e-6 + mass * (std::pow(d.points[i].x() - xc, 2) + std::pow(d.points[i].z() - zc, 2));
   EXPECT_NEAR(w.back(), 1e-6 / inertia * t.back(), 1e-12 * 1e-6 / inertia * t.back());
   EXPECT_GT(m.column("angle_rod").back(), 0.0);
+}
+
+// A rod of 7 disks built spinning (angular_velocity = [100.0], its velocity 0), turning freely about its
+// centre of mass on nothing: it starts at the case's angular velocity (its bodies'; the motion itself
+// takes none) and keeps it, angular_velocity_rod = 100 rad/s to round-off (1e-12 relative), its centre at
+// rest; each step counts its tip's rigid speed w (max |x_i - c| + r), 0.706 m/s, from the first on (at
+// least ceil(8 x 0.706 x 1e-3 / r) = 6 sub-steps: the tip moves at most r / 8 per sub-step); its disks
+// keep their distances (1e-12 relative).
+TEST(FixedRotationRun, RodBuiltSpinningKeepsItsAngularVelocity) {
+  const char* rod = R"(dim = 2
+[time]
+dt = 1e-3
+end = 0.003
+[output]
+interval = 0.001
+checkpoint_interval = 0
+[[grains]]
+generator = "lattice"
+min = [-0.001, -0.001]
+max = [0.0135, 0.001]
+radius = 1e-3
+fixed = true
+free_rotation = true
+angular_velocity = [100.0]
+tag = "rod"
+)";
+  const std::string a = scratch("rod_spinning");
+  sim::run_case(sim::load_case_text(rod, "rod.toml"), quiet(a));
+  const auto m = io::read_monitor_csv(a + "/monitors.csv");
+  const auto w = m.column("angular_velocity_rod");
+  ASSERT_GE(w.size(), 2u);
+  for (const double x : w) {
+    EXPECT_NEAR(x, 100.0, 1e-12 * 100.0);
+  }
+  // the disks as the lattice placed them (the first output, t = 0) and at the end
+  const auto entries = io::read_pvd(a + "/grains.pvd");
+  ASSERT_EQ(entries.front().time, 0.0);
+  const io::VtkPolyData d0 = io::read_vtp(io::resolve_pvd_file(a + "/grains.pvd", entries.front()));
+  const io::VtkPolyData d1 = io::read_vtp(io::resolve_pvd_file(a + "/grains.pvd", entries.back()));
+  ASSERT_EQ(d0.points.size(), 7u);
+  ASSERT_EQ(d1.points.size(), 7u);
+  Vec3 c = Vec3::Zero();
+  for (std::size_t i = 0; i < 7; ++i) c += d0.points[i] / 7.0;
+  double lever = 0;
+  for (std::size_t i = 0; i < 7; ++i) lever = std::max(lever, (d0.points[i] - c).norm() + 1e-3);
+  const auto t = m.column("time"), n = m.column("substeps");
+  ASSERT_GT(t[1], 0.0);
+  EXPECT_LE(t[1], 1e-3 + 1e-12) << "the first step's row";
+  for (std::size_t i = 1; i < n.size(); ++i) {
+    EXPECT_GE(n[i], std::ceil(8 * 100.0 * lever * 1e-3 / 1e-3)) << "t = " << t[i];
+  }
+  for (std::size_t i = 0; i + 1 < 7; ++i) {
+    const double l0 = (d0.points[i + 1] - d0.points[i]).norm();
+    EXPECT_NEAR((d1.points[i + 1] - d1.points[i]).norm(), l0, 1e-12 * l0);
+  }
 }

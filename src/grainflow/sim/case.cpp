@@ -422,17 +422,23 @@ void Case::validate() const {
     check_length(*this, k + "angular_velocity", g.angular_velocity, dim == 2 ? 1 : 3, true);
     check_length(*this, k + "load", g.load, d, true);
     if (!g.fixed) {
-      for (const char* key : {"motion_start", "motion_end", "free", "load", "mass", "free_rotation"}) {
-        const bool given = std::string(key) == "motion_start" ? g.motion_start != 0
-                           : std::string(key) == "motion_end" ? g.motion_end != 0
-                           : std::string(key) == "free"       ? !g.free.empty()
-                           : std::string(key) == "load"       ? !g.load.empty()
-                           : std::string(key) == "mass"       ? g.mass != 0
-                                                              : g.free_rotation;
+      for (const char* key : {"motion_start", "motion_end", "free", "load", "mass", "free_rotation", "rotation_axis",
+                              "pivot", "torque", "inertia"}) {
+        const std::string name = key;
+        const bool given = name == "motion_start"    ? g.motion_start != 0
+                           : name == "motion_end"    ? g.motion_end != 0
+                           : name == "free"          ? !g.free.empty()
+                           : name == "load"          ? !g.load.empty()
+                           : name == "mass"          ? g.mass != 0
+                           : name == "free_rotation" ? g.free_rotation
+                           : name == "rotation_axis" ? g.rotation_axis != "z"
+                           : name == "pivot"         ? !g.pivot.empty()
+                           : name == "torque"        ? g.torque != 0
+                                                     : g.inertia != 0;
         if (given)
           fail(*this, k + key, "is given but the set is not fixed (fixed = false)",
-               "motion times, free axes, free rotation, load and mass are a fixed set's: set fixed = true, or "
-               "remove it");
+               "motion times, free axes, free rotation (rotation_axis, pivot, torque, inertia), load and mass are "
+               "a fixed set's: set fixed = true, or remove it");
       }
     } else {
       const bool moves = !g.velocity.empty() || !g.angular_velocity.empty();
