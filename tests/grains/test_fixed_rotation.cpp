@@ -28,8 +28,8 @@
 //   and the grain's torque on it about the pivot is the grain's weight's moment (1e-6 relative: the solver
 //   tolerance). (A column of three grains there is an unstable equilibrium: it topples off the plate as
 //   soon as the plate tilts, a disturbance growing tenfold every 30 ms);
-// - bad input: a torque without free rotation, an off-axis angular velocity, a pivot with free axes, a
-//   negative inertia, free rotation across a periodic axis.
+// - bad input: a torque without free rotation, an angular velocity in the motion (the bodies' is the initial
+//   one), a pivot with free axes, a negative inertia, free rotation across a periodic axis.
 #include <gtest/gtest.h>
 
 #include <cmath>
