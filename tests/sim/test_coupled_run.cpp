@@ -653,6 +653,25 @@ tag = "piston"
   }
 }
 
+// A freely rotating fixed set does not take the fluid's torque into its motion: refused in a coupled case at
+// load, naming the key (the coupled stepper refuses it too, for the API).
+TEST(CoupledRun, FreelyRotatingFixedSetInAFluidIsRefused) {
+  const std::string text = std::string(rain_2d) + R"(
+[[grains]]
+generator = "lattice"
+min = [0.004, 0.012]
+max = [0.016, 0.0131]
+radius = 5e-4
+fixed = true
+free_rotation = true
+tag = "vane"
+)";
+  const std::string path = write_case("free-rotation-fluid", text);
+  const std::string e = error_of([&] { sim::load_case(path); });
+  EXPECT_NE(e.find("grains[1].free_rotation"), std::string::npos) << e;
+  EXPECT_NE(e.find("coupled case"), std::string::npos) << e;
+}
+
 // A fixed set's tag that is also a fluid boundary's name would give two fluid_force_<name>_* columns of
 // one name in monitors.csv: refused at load, naming the key.
 TEST(CoupledRun, FixedSetTaggedAsAFluidBoundaryIsRefused) {

@@ -463,20 +463,31 @@ void set_fixed_motions(const Case& c, grains::GrainSystem<dim>& system) {
   const std::vector<std::string> fixed_tags = c.fixed_tags();
   for (std::size_t i = 0; i < c.grains.size(); ++i) {
     const GrainSetCase& g = c.grains[i];
-    if (!g.fixed || (g.motion_start == 0 && g.motion_end == 0 && g.free.empty())) continue;
+    if (!g.fixed || (g.motion_start == 0 && g.motion_end == 0 && g.free.empty() && !g.free_rotation)) continue;
     const int group = int(std::find(fixed_tags.begin(), fixed_tags.end(), c.fixed_set_tag(i)) - fixed_tags.begin());
     typename grains::GrainSystem<dim>::FixedMotion m;
     m.velocity = to_vec<dim>(g.velocity);
-    for (std::size_t k = 0; k < g.angular_velocity.size(); ++k) m.angular_velocity[int(k)] = g.angular_velocity[k];
+    if (!g.free_rotation)  // a freely rotating set starts at its bodies' angular velocity (build_grain_set)
+      for (std::size_t k = 0; k < g.angular_velocity.size(); ++k) m.angular_velocity[int(k)] = g.angular_velocity[k];
     if (g.motion_start > 0) m.start = g.motion_start;
     if (g.motion_end > 0) m.end = g.motion_end;
     for (const auto& a : g.free) m.free[std::size_t(a[0] - 'x')] = true;
     if (!g.load.empty()) m.load = to_vec<dim>(g.load);
     m.mass = g.mass;
+    if (g.free_rotation) {  // free rotation (fixed_sets.cpp)
+      m.free_rotation = true;
+      m.rotation_axis = dim == 2 ? 2 : g.rotation_axis[0] - 'x';
+      m.has_pivot = !g.pivot.empty();
+      if (m.has_pivot) m.pivot = to_vec<dim>(g.pivot);
+      m.torque = g.torque;
+      m.inertia = g.inertia;
+    }
     try {
       system.set_fixed_motion(group, m);
     } catch (const Error& e) {
-      throw Error(e.message(), c.source + ": grains[" + std::to_string(i) + "]" + (g.free.empty() ? "" : ".free"),
+      throw Error(e.message(),
+                  c.source + ": grains[" + std::to_string(i) + "]" +
+                      (!g.free.empty() ? ".free" : g.free_rotation ? ".free_rotation" : ""),
                   e.hint());
     }
   }

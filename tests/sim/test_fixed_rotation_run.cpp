@@ -1,0 +1,232 @@
+// Freely rotating fixed sets through the driver ([[grains]] free_rotation, rotation_axis, pivot, torque,
+// inertia; docs/grains.md, "Fixed sets: motion times, free directions"):
+// - a vane (a row of 8 fixed disks) turning about its centre under an imposed torque in a bed of grains
+//   falling into a box (a torque-controlled rheometer's paddle): restarts bit for bit from a checkpoint
+//   (0.2 s -> 0.3 s; checkpoint and the last grains output compared byte for byte), reports angle_vane
+//   and angular_velocity_vane, and turns the way its torque pushes (the grains falling on it push it
+//   either way; its torque is that of 15 grains' weights at its tip); a restart that changes its torque or inertia is
+//   refused;
+// - a gate hinged at a pivot, under gravity only, falls (its angle decreases: its centre of mass is to the
+//   pivot's right);
+// - bad keys are named with the file and key, and say what to do.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <string>
+
+#include "grainflow/core/error.hpp"
+#include "grainflow/io/monitors.hpp"
+#include "grainflow/io/vtk_read.hpp"
+#include "grainflow/sim/case.hpp"
+#include "grainflow/sim/simulation.hpp"
+#include "run_test_support.hpp"
+
+using namespace grainflow;
+
+namespace {
+
+using test_support::expect_same_bytes;
+using test_support::quiet;
+using test_support::scratch;
+using test_support::slurp;
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// A box of 40 x 40 mm, grains of 1-1.1 mm falling from 14-38 mm onto a vane of 8 disks of 1 mm at
+// y = 10 mm, x 12-28 mm, turning about its centre under 0.02 N m/m (counter-clockwise; the grains weigh 0.08 N/m each).
+const char* vane_2d = R"(dim = 2
+[time]
+dt = 1e-3
+end = 0.3
+[output]
+interval = 0.02
+checkpoint_interval = 0.1
+[contact]
+friction = 0.4
+[[grains]]
+generator = "lattice"
+min = [0.012, 0.009]
+max = [0.028, 0.011]
+radius = 1e-3
+fixed = true
+free_rotation = true
+torque = 0.02
+tag = "vane"
+[[grains]]
+generator = "lattice"
+min = [0.002, 0.014]
+max = [0.038, 0.038]
+radius = 1e-3
+radius_max = 1.1e-3
+[[boundaries]]
+name = "box"
+shape = "box"
+min = [0.0, 0.0]
+max = [0.04, 0.04]
+)";
+
+}  // namespace
+
+TEST(FixedRotationRun, VaneAtImposedTorqueRestartsBitForBit) {
+  const std::string a = scratch("vane_straight"), b = scratch("vane_restarted");
+  sim::run_case(sim::load_case_text(vane_2d, "vane.toml"), quiet(a));
+  sim::run_case(sim::load_case_text(vane_2d, "vane.toml", {"time.end=0.2"}), quiet(b));
+  sim::restart_run(b, {"time.end=0.3"}, quiet(b));
+  expect_same_bytes(a + "/checkpoint.bin", b + "/checkpoint.bin");
+  const auto ea = io::read_pvd(a + "/grains.pvd"), eb = io::read_pvd(b + "/grains.pvd");
+  ASSERT_EQ(ea.size(), eb.size());
+  expect_same_bytes(io::resolve_pvd_file(a + "/grains.pvd", ea.back()),
+                    io::resolve_pvd_file(b + "/grains.pvd", eb.back()));
+  const auto m = io::read_monitor_csv(a + "/monitors.csv");
+  const auto angle = m.column("angle_vane"), w = m.column("angular_velocity_vane"), t = m.column("time");
+  ASSERT_GT(angle.size(), 250u);
+  ASSERT_EQ(w.size(), angle.size());
+  EXPECT_ANY_THROW(m.column("position_vane_x")) << "no free axis: no position column";
+  EXPECT_GT(angle.back(), 0.1) << "turned counter-clockwise, as its torque pushes";
+  EXPECT_GT(*std::max_element(w.begin(), w.end()), 0.0);
+  EXPECT_EQ(t.size(), angle.size());
+  for (const char* k : {"grains[0].torque=0.03", "grains[0].inertia=1e-6"}) {
+    const std::string e = error_of([&] { sim::restart_run(b, {"time.end=0.4", k}, quiet(b)); });
+    EXPECT_NE(e.find("is held by the checkpoint"), std::string::npos) << k << ": " << e;
+  }
+}
+
+TEST(FixedRotationRun, HingedGateFallsUnderItsWeight) {
+  const std::string a = scratch("gate");
+  sim::run_case(sim::load_case_text(vane_2d, "vane.toml",
+                                    {"time.end=0.05", "grains[0].torque=0", "grains[0].pivot=[0.012, 0.01]"}),
+                quiet(a));
+  const auto m = io::read_monitor_csv(a + "/monitors.csv");
+  const auto angle = m.column("angle_vane");
+  EXPECT_LT(angle.back(), -0.01) << "clockwise: its weight is to the pivot's right";
+}
+
+TEST(FixedRotationRun, BadKeysAreNamed) {
+  auto expect = [&](const std::vector<std::string>& sets, const std::string& key, const std::string& what) {
+    const std::string e = error_of([&] { sim::load_case_text(vane_2d, "vane.toml", sets); });
+    EXPECT_TRUE(e.find("vane.toml") != std::string::npos || e.find("--set " + key) != std::string::npos)
+        << key << ": " << e;
+    EXPECT_NE(e.find(key), std::string::npos) << e;
+    EXPECT_NE(e.find(what), std::string::npos) << e;
+  };
+  expect({"grains[1].free_rotation=true"}, "grains[1].free_rotation", "is not fixed");
+  expect({"grains[1].torque=1.0"}, "grains[1].torque", "is not fixed");
+  expect({"grains[1].pivot=[0.01, 0.01]"}, "grains[1].pivot", "is not fixed");
+  expect({"grains[1].inertia=1e-6"}, "grains[1].inertia", "is not fixed");
+  expect({"grains[1].rotation_axis=\"x\""}, "grains[1].rotation_axis", "is not fixed");
+  expect({"grains[0].free_rotation=false"}, "grains[0].torque", "does not rotate freely");
+  expect({"grains[0].rotation_axis=\"x\""}, "grains[0].rotation_axis", "2D case");
+  expect({"grains[0].pivot=[0.01]"}, "grains[0].pivot", "2 entries");
+  expect({"grains[0].pivot=[0.01, 0.01]", "grains[0].free=[\"y\"]"}, "grains[0].pivot", "free axes");
+  expect({"grains[0].pivot=[0.01, 0.01]", "grains[0].velocity=[0.1, 0.0]"}, "grains[0].velocity", "pivot");
+  expect({"grains[0].inertia=-1"}, "grains[0].inertia", "");
+  expect({"contact.solver=\"apgd\""}, "grains[0].free_rotation", "gauss-seidel");
+  expect({"contact.rolling_friction=0.1"}, "grains[0].free_rotation", "rolling resistance");
+  expect({"fluid.mesh=\"channel.msh\""}, "grains[0].free_rotation", "coupled case");
+  expect({"periodic.x=[0.0, 0.04]"}, "grains[0].free_rotation", "periodic along x");
+}
+
+// 3D through the case file: a row of spheres along z turning about y (rotation_axis = "y") through its
+// centre of mass under a torque, on nothing: angular_velocity_rod = T t / I to round-off (1e-12 relative),
+// I = sum (2/5 m r^2 + m |r_i,perp|^2) from the first output's centres.
+TEST(FixedRotationRun, RodAboutYIn3DSpinsUpAtTorqueOverInertia) {
+  const char* rod = R"(dim = 3
+[time]
+dt = 1e-3
+end = 0.05
+[output]
+interval = 0.05
+checkpoint_interval = 0
+[[grains]]
+generator = "lattice"
+min = [-0.001, -0.001, 0.0]
+max = [0.001, 0.001, 0.01]
+radius = 1e-3
+fixed = true
+free_rotation = true
+rotation_axis = "y"
+torque = 1e-6
+tag = "rod"
+)";
+  const std::string a = scratch("rod3d");
+  sim::run_case(sim::load_case_text(rod, "rod.toml"), quiet(a));
+  const auto m = io::read_monitor_csv(a + "/monitors.csv");
+  const auto w = m.column("angular_velocity_rod"), t = m.column("time");
+  // the spheres as the lattice placed them (the first output, t = 0)
+  const auto entries = io::read_pvd(a + "/grains.pvd");
+  const io::VtkPolyData d = io::read_vtp(io::resolve_pvd_file(a + "/grains.pvd", entries.front()));
+  ASSERT_EQ(entries.front().time, 0.0);
+  const double mass = 2500 * 4.0 / 3.0 * std::numbers::pi * 1e-9;
+  double xc = 0, zc = 0, inertia = 0;
+  const std::size_t n = d.points.size();
+  ASSERT_GE(n, 3u);
+  for (std::size_t i = 0; i < n; ++i) xc += d.points[i].x() / double(n), zc += d.points[i].z() / double(n);
+  for (std::size_t i = 0; i < n; ++i)
+    inertia += 0.4 * mass * 1e-6 + mass * (std::pow(d.points[i].x() - xc, 2) + std::pow(d.points[i].z() - zc, 2));
+  EXPECT_NEAR(w.back(), 1e-6 / inertia * t.back(), 1e-12 * 1e-6 / inertia * t.back());
+  EXPECT_GT(m.column("angle_rod").back(), 0.0);
+}
+
+// A rod of 7 disks built spinning (angular_velocity = [100.0], its velocity 0), turning freely about its
+// centre of mass on nothing: it starts at the case's angular velocity (its bodies'; the motion itself
+// takes none) and keeps it, angular_velocity_rod = 100 rad/s to round-off (1e-12 relative), its centre at
+// rest; each step counts its tip's rigid speed w (max |x_i - c| + r), 0.706 m/s, from the first on (at
+// least ceil(8 x 0.706 x 1e-3 / r) = 6 sub-steps: the tip moves at most r / 8 per sub-step); its disks
+// keep their distances (1e-12 relative).
+TEST(FixedRotationRun, RodBuiltSpinningKeepsItsAngularVelocity) {
+  const char* rod = R"(dim = 2
+[time]
+dt = 1e-3
+end = 0.003
+[output]
+interval = 0.001
+checkpoint_interval = 0
+[[grains]]
+generator = "lattice"
+min = [-0.001, -0.001]
+max = [0.0135, 0.001]
+radius = 1e-3
+fixed = true
+free_rotation = true
+angular_velocity = [100.0]
+tag = "rod"
+)";
+  const std::string a = scratch("rod_spinning");
+  sim::run_case(sim::load_case_text(rod, "rod.toml"), quiet(a));
+  const auto m = io::read_monitor_csv(a + "/monitors.csv");
+  const auto w = m.column("angular_velocity_rod");
+  ASSERT_GE(w.size(), 2u);
+  for (const double x : w) {
+    EXPECT_NEAR(x, 100.0, 1e-12 * 100.0);
+  }
+  // the disks as the lattice placed them (the first output, t = 0) and at the end
+  const auto entries = io::read_pvd(a + "/grains.pvd");
+  ASSERT_EQ(entries.front().time, 0.0);
+  const io::VtkPolyData d0 = io::read_vtp(io::resolve_pvd_file(a + "/grains.pvd", entries.front()));
+  const io::VtkPolyData d1 = io::read_vtp(io::resolve_pvd_file(a + "/grains.pvd", entries.back()));
+  ASSERT_EQ(d0.points.size(), 7u);
+  ASSERT_EQ(d1.points.size(), 7u);
+  Vec3 c = Vec3::Zero();
+  for (std::size_t i = 0; i < 7; ++i) c += d0.points[i] / 7.0;
+  double lever = 0;
+  for (std::size_t i = 0; i < 7; ++i) lever = std::max(lever, (d0.points[i] - c).norm() + 1e-3);
+  const auto t = m.column("time"), n = m.column("substeps");
+  ASSERT_GT(t[1], 0.0);
+  EXPECT_LE(t[1], 1e-3 + 1e-12) << "the first step's row";
+  for (std::size_t i = 1; i < n.size(); ++i) {
+    EXPECT_GE(n[i], std::ceil(8 * 100.0 * lever * 1e-3 / 1e-3)) << "t = " << t[i];
+  }
+  for (std::size_t i = 0; i + 1 < 7; ++i) {
+    const double l0 = (d0.points[i + 1] - d0.points[i]).norm();
+    EXPECT_NEAR((d1.points[i + 1] - d1.points[i]).norm(), l0, 1e-12 * l0);
+  }
+}
