@@ -42,10 +42,17 @@ void GrainSystem<dim>::detect_contacts(double alert) {
 #pragma omp parallel for schedule(static) if (np > parallel_threshold)
   for (int p = 0; p < np; ++p) particle_x_[p] = particle_position(p);
   // Periodic box: particle pairs by their minimum image, walls at the wrapped positions (PeriodicBox).
-  const bool periodic = periodic_.any();
+  // Lees-Edwards box: the images across the y faces shifted by s at the sub-step's start (PeriodicBox).
+  const bool periodic = periodic_.any(), lees = periodic_.lees_edwards;
+  const double lees_shift = lees ? periodic_.shift(boundaries.time) : 0.0;
   if (periodic) {
     particle_w_.resize(np);
-    for (int p = 0; p < np; ++p) particle_w_[p] = periodic_.wrapped(particle_x_[p]);
+    int image = 0;
+    if (lees) {
+      for (int p = 0; p < np; ++p) particle_w_[p] = periodic_.sheared_wrapped(particle_x_[p], lees_shift, image);
+    } else {
+      for (int p = 0; p < np; ++p) particle_w_[p] = periodic_.wrapped(particle_x_[p]);
+    }
   }
   if (np == 0) {
     contacts_.clear();
@@ -89,7 +96,8 @@ void GrainSystem<dim>::detect_contacts(double alert) {
   };
 
   // Particle i's contacts from slot c on; returns the slot after its last.
-  // `periodic` as a type (std::bool_constant): the non-periodic narrow phase has no periodic branch.
+  // `periodic` as a type (std::integral_constant: 0 not periodic, 1 periodic, 2 Lees-Edwards): the
+  // non-periodic narrow phase has no periodic branch.
   auto narrow = [&](auto periodic, int i, std::size_t c, std::vector<ContactCandidate<dim>>& cand) -> std::size_t {
     Vec xi = particle_x_[i];
     const double ri = particles.radius[i];
@@ -114,7 +122,12 @@ void GrainSystem<dim>::detect_contacts(double alert) {
       for (; m < chunk_end; ++m) {
         const int j = static_cast<int>(neighbour_key_[m]);
         Vec d = xi - particle_x_[j];
-        if constexpr (decltype(periodic)::value) d = periodic_.nearest(d);
+        if constexpr (decltype(periodic)::value == 1) {
+          d = periodic_.nearest(d);
+        } else if constexpr (decltype(periodic)::value == 2) {
+          int image = 0;
+          d = periodic_.sheared_nearest(d, lees_shift, image);
+        }
         const double rj = particles.radius[j];
         const double reach_ij = ri + rj + alert;
         const double d2 = d.squaredNorm();
@@ -151,7 +164,7 @@ void GrainSystem<dim>::detect_contacts(double alert) {
     if (m == end) return c;
     // Boundary elements, through candidates: some are dropped once all are known (below). In a
     // periodic box at the particle's wrapped position (its body's centre moved with it for ra).
-    if constexpr (decltype(periodic)::value) {
+    if constexpr (decltype(periodic)::value != 0) {
       const Vec xi_particle = xi;
       xi = particle_w_[i];
       xa += xi - xi_particle;
@@ -237,8 +250,9 @@ void GrainSystem<dim>::detect_contacts(double alert) {
       const std::size_t most = c + static_cast<std::size_t>(neighbour_start_[i + 1] - neighbour_start_[i]);
       if (cs.size() < most) cs.resize(most);
       if (sweep_.size() < most) sweep_.resize(most);
-      c = periodic ? narrow(std::true_type{}, i, c, thread_candidates_[0])
-                   : narrow(std::false_type{}, i, c, thread_candidates_[0]);
+      c = lees       ? narrow(std::integral_constant<int, 2>{}, i, c, thread_candidates_[0])
+          : periodic ? narrow(std::integral_constant<int, 1>{}, i, c, thread_candidates_[0])
+                     : narrow(std::integral_constant<int, 0>{}, i, c, thread_candidates_[0]);
     }
     thread_written_[0] = c;
   } else {
@@ -250,8 +264,9 @@ void GrainSystem<dim>::detect_contacts(double alert) {
       const std::size_t first = static_cast<std::size_t>(neighbour_start_[begin]);
       std::size_t c = first;
       for (int i = begin; i < end; ++i)
-        c = periodic ? narrow(std::true_type{}, i, c, thread_candidates_[t])
-                     : narrow(std::false_type{}, i, c, thread_candidates_[t]);
+        c = lees       ? narrow(std::integral_constant<int, 2>{}, i, c, thread_candidates_[t])
+            : periodic ? narrow(std::integral_constant<int, 1>{}, i, c, thread_candidates_[t])
+                       : narrow(std::integral_constant<int, 0>{}, i, c, thread_candidates_[t]);
       thread_written_[t] = c - first;
     }
   }
@@ -266,6 +281,17 @@ void GrainSystem<dim>::detect_contacts(double alert) {
     n_contacts += thread_written_[t];
   }
   cs.resize(n_contacts);
+  if (lees) {
+    // the image of body b each contact sees (the narrow phase's), and its velocity relative to b
+    lees_jump_.resize(n_contacts);
+    const double jump = periodic_.jump_speed();
+    for (std::size_t c = 0; c < n_contacts; ++c) {
+      int image = 0;
+      if (cs.kind[c] == ContactKind::particle)
+        periodic_.sheared_nearest(particle_x_[cs.particle[c]] - particle_x_[cs.other[c]], lees_shift, image);
+      lees_jump_[c] = image * jump;
+    }
+  }
 }
 
 template <int dim>

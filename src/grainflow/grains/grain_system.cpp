@@ -282,6 +282,33 @@ double GrainSystem<dim>::kinetic_energy() const {
 }
 
 template <int dim>
+void GrainSystem<dim>::accumulate_stress() {
+  const ContactSet<dim>& cs = contacts_;
+  for (std::size_t c = 0; c < cs.size(); ++c) {
+    if (cs.kind[c] != ContactKind::particle || cs.impulse[c][0] == 0.0) continue;
+    const typename ContactSet<dim>::Frame& frame = sweep_[c].frame;
+    const Vec l = frame.col(0) * (particles.radius[cs.particle[c]] + particles.radius[cs.other[c]] + cs.gap[c]);
+    stress_impulse_ += Vec(frame * cs.impulse[c]) * l.transpose();
+  }
+}
+
+template <int dim>
+Eigen::Matrix<double, dim, dim> GrainSystem<dim>::kinetic_stress() const {
+  Eigen::Matrix<double, dim, dim> sigma = Eigen::Matrix<double, dim, dim>::Zero();
+  double volume = 1.0;
+  for (int k = 0; k < dim; ++k) volume *= periodic_.axis[k] ? periodic_.hi[k] - periodic_.lo[k] : 0.0;
+  if (!(volume > 0.0)) return sigma;
+  const double y_mid = 0.5 * (periodic_.lo[1] + periodic_.hi[1]);
+  for (std::size_t b = 0; b < bodies.size(); ++b) {
+    if (!(bodies.inverse_mass[b] > 0.0)) continue;
+    Vec v = bodies.v[b];
+    if (periodic_.lees_edwards) v[0] -= periodic_.shear_rate * (bodies.x[b][1] - y_mid);
+    sigma += v * v.transpose() / bodies.inverse_mass[b];
+  }
+  return sigma / volume;
+}
+
+template <int dim>
 double GrainSystem<dim>::min_radius() const {
   double r = particles.radius.empty() ? 0.0 : particles.radius[0];
   for (double ri : particles.radius) r = std::min(r, ri);
@@ -567,6 +594,7 @@ void GrainSystem<dim>::set_periodic(const PeriodicBox<dim>& box) {
                       std::to_string(box.lo[k]) + " to " + std::to_string(box.hi[k]) + ")",
                   where, "give the span as [min, max] with max > min");
   check_fixed_motions(box);  // no free axis of a fixed set along a periodic one (fixed_sets.cpp)
+  if (box.lees_edwards) check_lees_edwards(box);
   if (!box.any()) {
     periodic_ = PeriodicBox<dim>{};
     return;
@@ -674,7 +702,9 @@ void GrainSystem<dim>::set_periodic(const PeriodicBox<dim>& box) {
   std::vector<int> near;
   std::vector<Vec> xw(particles.size());
   for (std::size_t p = 0; p < particles.size(); ++p) {
-    xw[p] = box.wrapped(particle_position(static_cast<int>(p)));
+    int image = 0;
+    xw[p] = box.lees_edwards ? box.sheared_wrapped(particle_position(static_cast<int>(p)), box.shift(time), image)
+                             : box.wrapped(particle_position(static_cast<int>(p)));
     bool close = false;
     for (int k = 0; k < dim; ++k)
       close = close || (box.axis[k] && (xw[p][k] - box.lo[k] < 2 * rmax || box.hi[k] - xw[p][k] <= 2 * rmax));
@@ -686,8 +716,10 @@ void GrainSystem<dim>::set_periodic(const PeriodicBox<dim>& box) {
       if (particles.body[i] == particles.body[j]) continue;
       if (bodies.fixed[particles.body[i]] && bodies.fixed[particles.body[j]]) continue;  // no contact (validate)
       const Vec d = xw[i] - xw[j];
-      if (box.nearest(d) == d) continue;  // not across a face: validate's
-      const double overlap = particles.radius[i] + particles.radius[j] - box.nearest(d).norm();
+      int image = 0;
+      const Vec dn = box.lees_edwards ? box.sheared_nearest(d, box.shift(time), image) : box.nearest(d);
+      if (dn == d) continue;  // not across a face: validate's
+      const double overlap = particles.radius[i] + particles.radius[j] - dn.norm();
       if (overlap > 1e-3 * std::min(particles.radius[i], particles.radius[j]))
         throw Error(
             "overlaps grain " + std::to_string(j) + " by " + std::to_string(overlap) + " m across a periodic face",
@@ -717,8 +749,46 @@ void GrainSystem<dim>::check_wall_motions(const PeriodicBox<dim>& box) const {
 }
 
 template <int dim>
+void GrainSystem<dim>::check_lees_edwards(const PeriodicBox<dim>& box) const {
+  const std::string where = "periodic box (Lees-Edwards)";
+  if constexpr (dim != 2) {
+    throw Error("Lees-Edwards boundaries are implemented in 2D only", where,
+                "shear a 2D box, or a 3D box between walls (examples/shear-cell-2d has the walled cell in 2D)");
+  }
+  if (!(box.axis[0] && box.axis[1]))
+    throw Error("Lees-Edwards boundaries need the box periodic along the flow axis x and the gradient axis y", where,
+                "give both periodic spans");
+  if (!std::isfinite(box.shear_rate))
+    throw Error("the shear rate is not finite", where, "give a finite shear rate [1/s]");
+  if (!boundaries.points.empty())
+    throw Error("a Lees-Edwards box has no walls (" + std::to_string(boundaries.points.size()) + " boundary points given)",
+                where, "remove the walls: the sheared images across the y faces drive the flow");
+  for (std::size_t b = 0; b < bodies.size(); ++b)
+    if (bodies.fixed[b])
+      throw Error("body " + std::to_string(b) + " is fixed: a Lees-Edwards box has no fixed bodies", where,
+                  "make every grain free (the sheared images across the y faces drive the flow)");
+  if (parameters.network_solver || parameters.network_correction)
+    throw Error("the whole-network solvers do not see the Lees-Edwards velocity jump", where,
+                "use contact.solver = \"gauss-seidel\"");
+}
+
+template <int dim>
 void GrainSystem<dim>::wrap_positions() {
   if (!periodic_.any()) return;
+  if (periodic_.lees_edwards) {
+    // A body crossing a y face moves to its image: x by -n s, v_x by -n gamma_dot L_y (its spin as it is).
+    const double s = periodic_.shift(time), jump = periodic_.jump_speed();
+    lees_moved_.resize(bodies.size(), 0.0);
+    for (std::size_t b = 0; b < bodies.size(); ++b) {
+      int image = 0;
+      bodies.x[b] = periodic_.sheared_wrapped(bodies.x[b], s, image);
+      if (image != 0) {
+        bodies.v[b][0] -= image * jump;
+        lees_moved_[b] -= image * s;
+      }
+    }
+    return;
+  }
   for (std::size_t b = 0; b < bodies.size(); ++b) bodies.x[b] = periodic_.wrapped(bodies.x[b]);
 }
 

@@ -16,6 +16,7 @@
 // contacts; Jean 1999 (CMAME 177), Radjai & Richefeu 2009 (Mech. Mater. 41), seed "Contact Solver".
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <iosfwd>
 #include <limits>
@@ -249,6 +250,42 @@ struct PeriodicBox {
     }
     return d;
   }
+
+  // Lees-Edwards boundaries (docs/grains.md, "Lees-Edwards boundaries"; Lees & Edwards 1972, J. Phys.
+  // C 5): with lees_edwards, the images across the faces of the gradient axis y (axis 1) are shifted
+  // along the flow axis x (axis 0) by n s(t) and move at n gamma_dot L_y e_x, n the number of periods
+  // crossed upwards, s(t) = gamma_dot L_y t (mod L_x): the box follows the affine field
+  // u = gamma_dot (y - y_mid) e_x. Needs x and y periodic (set_periodic checks), 2D only.
+  bool lees_edwards = false;
+  double shear_rate = 0.0;  // gamma_dot [1/s]
+  // s(t) in [0, L_x): a function of the time only, so a restart gets the uninterrupted run's shift
+  double shift(double t) const {
+    const double period = hi[0] - lo[0];
+    double s = std::fmod(shear_rate * (hi[1] - lo[1]) * t, period);
+    if (s < 0.0) s += period;
+    return s;
+  }
+  // The velocity of the image above relative to the body, gamma_dot L_y [m/s] (along x)
+  double jump_speed() const { return shear_rate * (hi[1] - lo[1]); }
+  // d = x_i - x_j moved to the nearest image of j (shift s): n y-periods off (the image
+  // x_j + n (L_y e_y + s e_x)), then the minimum image along the other axes; n to `image`.
+  Vec sheared_nearest(Vec d, double s, int& image) const {
+    const double ly = hi[1] - lo[1], half = 0.5 * ly;
+    image = 0;
+    while (d[1] > half) d[1] -= ly, d[0] -= s, ++image;
+    while (d[1] < -half) d[1] += ly, d[0] += s, --image;
+    return nearest(d);
+  }
+  // x moved into the box through the sheared images: y into [lo, hi) (x by -n s, n the periods
+  // removed), then x and z as wrapped(); n to `image`
+  Vec sheared_wrapped(Vec x, double s, int& image) const {
+    const double ly = hi[1] - lo[1];
+    image = 0;
+    while (x[1] >= hi[1]) x[1] -= ly, x[0] -= s, ++image;
+    while (x[1] < lo[1]) x[1] += ly, x[0] += s, --image;
+    if (x[1] >= hi[1]) x[1] = lo[1], x[0] -= s, ++image;  // lo - (a rounding error) + L_y rounds to hi
+    return wrapped(x);
+  }
 };
 
 struct StepReport {
@@ -357,6 +394,16 @@ class GrainSystem {
   }
   int particle_contacts(int p) const { return particles.n_contacts[p]; }
   double kinetic_energy() const;  // translational + rotational of the free bodies [J] (2D: per metre of depth)
+  // The mean stress of a Lees-Edwards box (docs/grains.md, "Lees-Edwards boundaries"), compression
+  // positive [Pa]: contact part sigma_ij = (1/(V dt)) sum over the last step's sub-steps and particle
+  // contacts of P_i l_j, P the impulse on particle a, l = x_a - x_b the branch to b's image the
+  // contact sees (n (r_a + r_b + g)), V the box's volume (2D: area): the step's time average. Exact
+  // for single disks or spheres (for clusters the branch is between the touching particles, the
+  // members' internal forces left out). Zero before the first step and outside a Lees-Edwards box.
+  // Kinetic part (1/V) sum_b m v'_i v'_j at the end of the step, v' the velocity less the affine
+  // field gamma_dot (y - y_mid) e_x (zero when not every axis is periodic).
+  const Eigen::Matrix<double, dim, dim>& contact_stress() const { return contact_stress_; }
+  Eigen::Matrix<double, dim, dim> kinetic_stress() const;
   double mass(int body) const { return bodies.inverse_mass[body] > 0 ? 1.0 / bodies.inverse_mass[body] : 0.0; }
   double min_radius() const;
   double max_radius() const;
@@ -447,8 +494,12 @@ class GrainSystem {
   void integrate_positions(double h);
   void store_warm_start(double h, bool accepted = true);
   void accumulate_boundary_impulses(double h);
-  // After a step (periodic box): every body's centre into [lo, hi) along the periodic axes.
+  // After a step (periodic box): every body's centre into [lo, hi) along the periodic axes (a
+  // Lees-Edwards box: through the sheared images, its velocity with them).
   void wrap_positions();
+  // Throws grainflow::Error for what a Lees-Edwards box does not support (set_periodic, step): 3D, x or
+  // y not periodic, walls, fixed bodies, the whole-network solvers.
+  void check_lees_edwards(const PeriodicBox<dim>& box) const;
   // Throws grainflow::Error naming the boundary when a wall's prescribed motion moves its points along
   // a periodic axis of box (set_periodic; step, for a motion set after the box).
   void check_wall_motions(const PeriodicBox<dim>& box) const;
@@ -507,6 +558,12 @@ class GrainSystem {
 
   PeriodicBox<dim> periodic_;
   std::vector<Vec> particle_w_;  // periodic box: particle centres wrapped into it (detect_contacts)
+  // Lees-Edwards box: per contact, n gamma_dot L_y, the x velocity of body b's image the contact sees
+  // relative to body b (setup_contacts; the sweeps subtract it from the relative velocity)
+  std::vector<double> lees_jump_;
+  Eigen::Matrix<double, dim, dim> stress_impulse_ = Eigen::Matrix<double, dim, dim>::Zero();  // sum P l^T (step)
+  Eigen::Matrix<double, dim, dim> contact_stress_ = Eigen::Matrix<double, dim, dim>::Zero();
+  void accumulate_stress();  // a sub-step's P l^T into stress_impulse_ (Lees-Edwards box; grain_system.cpp)
 
   int n_materials_ = 1;
   std::vector<double> friction_;
@@ -626,6 +683,10 @@ class GrainSystem {
   std::vector<std::array<int, 2>> neighbour_segments_;
   std::vector<std::array<int, 3>> neighbour_triangles_;
   double neighbour_alert_ = -1.0, neighbour_skin_ = -1.0;
+  // Lees-Edwards box: the time of the last build (the images' shift since then) and per body the x
+  // shifts its wraps made since then (wrap_positions), for the displacement test
+  double neighbour_time_ = 0.0;
+  std::vector<double> lees_moved_;
   long n_neighbour_builds_ = 0;
   std::vector<Vec> boundary_impulse_;
   std::vector<Spin> boundary_angular_impulse_;

@@ -172,6 +172,26 @@ bool GrainSystem<dim>::neighbours_stale(double alert, double skin) const {
   // Particle pairs: |dx_i - dx_j| <= |dx_i - u| + |dx_j - u| for any u; u = the middle of the
   // displacements' box, so that a pile falling or flowing as a whole does not use up the skin.
   double du2 = 0.0, dp2 = 0.0, dw2 = 0.0;
+  if (periodic_.lees_edwards) {
+    // Lees-Edwards box: a body's displacement less the x shifts of its wraps (lees_moved_), and a
+    // pair across a y face moves apart by the images' shift since the build too (below). No walls.
+    if (lees_moved_.size() != bodies.size()) return true;
+    auto displacement = [&](std::size_t p) {
+      Vec d = particle_x_[p] - neighbour_x_[p];
+      d[0] -= lees_moved_[static_cast<std::size_t>(particles.body[p])];
+      return periodic_.nearest(d);
+    };
+    Vec lo = displacement(0), hi = lo;
+    for (std::size_t p = 1; p < np; ++p) {
+      const Vec d = displacement(p);
+      lo = lo.cwiseMin(d);
+      hi = hi.cwiseMax(d);
+    }
+    const Vec u = 0.5 * (lo + hi);
+    for (std::size_t p = 0; p < np; ++p) du2 = std::max(du2, (displacement(p) - u).squaredNorm());
+    const double sheared = std::abs(periodic_.jump_speed() * (boundaries.time - neighbour_time_));
+    return !(2.0 * std::sqrt(du2) + sheared <= 0.9 * skin);  // NaN: stale
+  }
   if (periodic_.any()) {
     // Periodic box: a body wrapped since the build has moved by its displacement's minimum image.
     Vec lo = periodic_.nearest(particle_x_[0] - neighbour_x_[0]), hi = lo;
@@ -223,6 +243,10 @@ void GrainSystem<dim>::build_neighbours(double alert, double skin) {
   neighbour_triangles_ = boundaries.triangles;
   neighbour_start_.assign(np + 1, 0);
   neighbour_key_.clear();
+  if (periodic_.lees_edwards) {
+    neighbour_time_ = boundaries.time;
+    lees_moved_.assign(bodies.size(), 0.0);
+  }
   if (np == 0) return;
   if (periodic_.any()) {
     build_periodic_neighbours(alert, skin);
@@ -344,7 +368,14 @@ void GrainSystem<dim>::build_periodic_neighbours(double alert, double skin) {
   const double listed_wall = alert + wall_skin_factor * std::max(skin, 0.0);
   const double r_max = max_radius();
   particle_w_.resize(np);
-  for (int p = 0; p < np; ++p) particle_w_[p] = box.wrapped(particle_x_[p]);
+  const bool lees = box.lees_edwards;
+  const double lees_shift = lees ? box.shift(boundaries.time) : 0.0;
+  if (lees) {
+    int image = 0;
+    for (int p = 0; p < np; ++p) particle_w_[p] = box.sheared_wrapped(particle_x_[p], lees_shift, image);
+  } else {
+    for (int p = 0; p < np; ++p) particle_w_[p] = box.wrapped(particle_x_[p]);
+  }
   Vec lo = particle_w_[0], hi = particle_w_[0];
   for (int p = 1; p < np; ++p) {
     lo = lo.cwiseMin(particle_w_[p]);
@@ -395,6 +426,44 @@ void GrainSystem<dim>::build_periodic_neighbours(double alert, double skin) {
                  cell_walls_, cell_cursor_);
 
   auto low = [](ContactKind kind, int other) { return static_cast<std::uint32_t>(contact_key(0, kind, other)); };
+  // Lees-Edwards box (2D, no walls): the rows below, at and above i's; across a y face the row's
+  // images are shifted along x by -+s, so its columns are those around x_i -+ s (three consecutive
+  // columns hold every point within a cell size along x). A cell may come twice in a small grid:
+  // the pairs are made unique.
+  auto collect_lees = [&](int i, std::vector<std::uint32_t>& out) {
+    const std::size_t first = out.size();
+    const Vec xi = particle_x_[i], wi = particle_w_[i];
+    const double ri = particles.radius[i];
+    const int bi = particles.body[i];
+    const long cy = cell_coord(wi, 1);
+    for (long dy = -1; dy <= 1; ++dy) {
+      long row = cy + dy;
+      double x = wi[0];
+      if (row >= n_cells[1]) row -= n_cells[1], x -= lees_shift;
+      if (row < 0) row += n_cells[1], x += lees_shift;
+      const double u = std::floor((x - lo[0]) / size[0]);
+      const long cx = static_cast<long>(u - n_cells[0] * std::floor(u / static_cast<double>(n_cells[0])));
+      const long n_columns = std::min(3L, n_cells[0]);
+      for (long a = 0; a < n_columns; ++a) {
+        const long column = n_cells[0] < 3 ? a : ((cx - 1 + a) % n_cells[0] + n_cells[0]) % n_cells[0];
+        Eigen::Matrix<long, dim, 1> c = Eigen::Matrix<long, dim, 1>::Zero();
+        c[0] = column;
+        c[1] = row;
+        const long cc = cell_index(c);
+        for (int jj = cell_start_[cc]; jj < cell_start_[cc + 1]; ++jj) {
+          const int j = cell_particles_[jj];
+          if (j <= i || particles.body[j] == bi) continue;
+          const double reach_ij = ri + particles.radius[j] + listed;
+          int image = 0;
+          if (box.sheared_nearest(xi - particle_x_[j], lees_shift, image).squaredNorm() < reach_ij * reach_ij)
+            out.push_back(low(ContactKind::particle, j));
+        }
+      }
+    }
+    std::sort(out.begin() + static_cast<long>(first), out.end());
+    out.erase(std::unique(out.begin() + static_cast<long>(first), out.end()), out.end());
+    neighbour_start_[i + 1] = static_cast<int>(out.size() - first);
+  };
   auto collect = [&](int i, std::vector<std::uint32_t>& out) {
     const std::size_t first = out.size();
     const Vec xi = particle_x_[i], wi = particle_w_[i];
@@ -467,7 +536,13 @@ void GrainSystem<dim>::build_periodic_neighbours(double alert, double skin) {
     std::sort(out.begin() + static_cast<long>(first), out.end());
     neighbour_start_[i + 1] = static_cast<int>(out.size() - first);
   };
-  for (int i = 0; i < np; ++i) collect(i, neighbour_key_);
+  if (lees) {
+    if constexpr (dim == 2) {
+      for (int i = 0; i < np; ++i) collect_lees(i, neighbour_key_);
+    }
+  } else {
+    for (int i = 0; i < np; ++i) collect(i, neighbour_key_);
+  }
   for (int i = 0; i < np; ++i) neighbour_start_[i + 1] += neighbour_start_[i];
 }
 

@@ -192,6 +192,7 @@ StepReport GrainSystem<dim>::step(double dt) {
                 "grains solver parameters (contact.warm_start_extrapolation)",
                 "0 starts each solve from the last reactions (the default); 1 extrapolates them linearly");
   if (periodic_.any()) check_wall_motions(periodic_);  // a motion set after the box (grain_system.cpp)
+  if (periodic_.lees_edwards) check_lees_edwards(periodic_);  // walls or fixed bodies added after the box
   if (!fixed_motion_.empty() && driven_of_body_.size() != bodies.size()) update_driven_sets();
   if (!driven_sets_.empty() && (parameters.anderson_depth > 0 || parameters.network_solver ||
                                 parameters.network_correction || any_rolling_friction()))
@@ -237,6 +238,7 @@ StepReport GrainSystem<dim>::step(double dt) {
       }
       accumulate_boundary_impulses(hh);
       if (!fixed_impulse_.empty()) accumulate_fixed_impulses();
+      if (periodic_.lees_edwards) accumulate_stress();
       integrate_positions(hh);
       store_warm_start(hh);
       ++report.n_substeps;
@@ -257,9 +259,12 @@ StepReport GrainSystem<dim>::step(double dt) {
   };
   const double t0 = time;
   boundaries.time = t0;  // the walls' clock restarts from the step's every step: no drift, nothing to save
+  if (periodic_.lees_edwards) stress_impulse_.setZero();
   for (int i = 0; i < n; ++i) advance(advance, h, 0);
   time = t0 + dt;
   wrap_positions();  // periodic box (grain_system.cpp)
+  if (periodic_.lees_edwards)
+    contact_stress_ = stress_impulse_ / (dt * (periodic_.hi[0] - periodic_.lo[0]) * (periodic_.hi[1] - periodic_.lo[1]));
 
   for (int t = 0; t < nt; ++t) {
     boundaries.tag_force[t] = boundary_impulse_[t] / dt;
@@ -607,6 +612,8 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
   const double settle_tolerance = parameters.worklist * tolerance;
   SweepContact* const record = sweep_.data();
   SweepHead* const head = sweep_head_.data();
+  // Lees-Edwards box: per contact, the x velocity of b's image relative to b (detect_contacts); null otherwise
+  const double* const lees_jump = periodic_.lees_edwards ? lees_jump_.data() : nullptr;
   // Rolling resistance (docs/grains.md, "Rolling resistance"): only when some pair has it; a contact
   // whose pair has mu_r > 0 solves (p_t, M) together after its normal update (rolling_update below).
   const bool rolling = rolling_active_;
@@ -838,6 +845,7 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
       u -= v[b] + D::spin_cross(omega[b], k.rb);
     else
       u -= k.rb;  // the wall's velocity
+    if (lees_jump) u[0] -= lees_jump[c];  // b seen through a sheared image (a constant, as a wall's velocity)
     const typename CS::Frame& fr = k.frame;
     const Local ul = fr.transpose() * u;
     const double g = k.gap;

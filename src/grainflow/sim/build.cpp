@@ -331,6 +331,8 @@ grains::PeriodicBox<dim> periodic_box(const Case& c) {
       box.lo[k] = (*span[k])[0];
       box.hi[k] = (*span[k])[1];
     }
+  box.lees_edwards = c.periodic.shear_rate != 0.0;
+  box.shear_rate = c.periodic.shear_rate;
   return box;
 }
 
@@ -455,6 +457,12 @@ Names build_system(const Case& c, grains::GrainSystem<dim>& system) {
   }
   const bool coupled = c.fluid.enabled() && !c.grains.empty();
   if (!coupled) set_periodic(c, periodic_box<dim>(c), system);  // a coupled case: the fluid's (coupled_run.cpp)
+  if (c.periodic.affine_velocity) {  // Lees-Edwards: the grains start on the affine field (case.cpp)
+    const auto& box = system.periodic();
+    const double y_mid = 0.5 * (box.lo[1] + box.hi[1]);
+    for (std::size_t b = 0; b < system.n_bodies(); ++b)
+      system.bodies.v[b][0] += box.shear_rate * (system.bodies.x[b][1] - y_mid);
+  }
   return names;
 }
 

@@ -45,6 +45,16 @@ void PeriodicCase::describe(config::Visitor& v) {
   v.value("x", x, {.unit = "m", .doc = doc});
   v.value("y", y, {.unit = "m", .doc = "[min, max] along y, as x"});
   v.value("z", z, {.unit = "m", .doc = "[min, max] along z, as x (3D only)"});
+  v.value("shear_rate", shear_rate,
+          {.unit = "1/s",
+           .doc = "Lees-Edwards boundaries (homogeneous simple shear, 2D, x and y periodic, no walls, no fixed "
+                  "grains, grains only): the images across the y faces are shifted along x by shear_rate L_y t "
+                  "(mod L_x) and move at +-shear_rate L_y, so the box follows u = shear_rate (y - y_mid) e_x; "
+                  "monitors.csv then has the box's mean stress (stress_*, kinetic_stress_*, compression "
+                  "positive). Any sign; 0 = plain periodic (docs/grains.md, \"Lees-Edwards boundaries\")"});
+  v.value("affine_velocity", affine_velocity,
+          {.doc = "with shear_rate: add the affine field shear_rate (y - y_mid) e_x to the grains' initial "
+                  "velocities (y_mid the middle of periodic.y), so the shear starts without a transient"});
 }
 
 void OutputCase::describe(config::Visitor& v) {
@@ -369,6 +379,31 @@ void Case::validate() const {
       if (!(s[1] > s[0]))
         fail(*this, key, "must have max > min (it is [" + shortest(s[0]) + ", " + shortest(s[1]) + "])");
     }
+  }
+  if (periodic.shear_rate != 0.0) {  // Lees-Edwards boundaries: what they support (GrainSystem::check_lees_edwards)
+    const std::string key = "periodic.shear_rate";
+    if (dim != 2)
+      fail(*this, key, "is given in a 3D case: Lees-Edwards boundaries are implemented in 2D only",
+           "shear a 2D box (or a 3D box between walls)");
+    if (periodic.x.empty() || periodic.y.empty())
+      fail(*this, key, "needs the box periodic along the flow axis x and the gradient axis y",
+           "give periodic.x and periodic.y");
+    if (fluid.enabled())
+      fail(*this, key, "is given in a case with a fluid (fluid.mesh): Lees-Edwards boundaries are for dry grains",
+           "remove fluid.mesh, or shear the fluid case between walls");
+    if (!boundaries.empty())
+      fail(*this, key, "is given with walls ([[boundaries]]): a Lees-Edwards box has none",
+           "remove the boundaries: the sheared images across the y faces drive the flow");
+    for (std::size_t i = 0; i < grains.size(); ++i)
+      if (grains[i].fixed)
+        fail(*this, key, "is given with a fixed grain set (grains[" + std::to_string(i) + "].fixed)",
+             "make every grain set free: a Lees-Edwards box has no fixed bodies");
+    if (contact.solver != "gauss-seidel")
+      fail(*this, key, "needs contact.solver = \"gauss-seidel\" (the whole-network solvers do not see the "
+                       "velocity jump across the y faces)",
+           "set contact.solver = \"gauss-seidel\"");
+  } else if (periodic.affine_velocity) {
+    fail(*this, "periodic.affine_velocity", "is true without periodic.shear_rate", "give the shear rate, or remove it");
   }
   if (contact.min_substeps > contact.max_substeps)
     fail(*this, "contact.min_substeps", "is larger than contact.max_substeps");

@@ -20,6 +20,8 @@ struct TimeCase {
 // empty is not periodic. A coupled case takes it from the fluid's periodic pairs (build.hpp).
 struct PeriodicCase {
   std::vector<double> x{}, y{}, z{};  // [min, max] along the axis [m]; empty = not periodic
+  double shear_rate = 0.0;            // gamma_dot of Lees-Edwards boundaries [1/s]; 0 = none
+  bool affine_velocity = false;       // add gamma_dot (y - y_mid) e_x to the grains' initial velocities
   void describe(config::Visitor& v);
   bool any() const { return !x.empty() || !y.empty() || !z.empty(); }
 };

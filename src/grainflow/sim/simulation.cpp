@@ -43,6 +43,11 @@ std::vector<std::string> grain_monitor_columns(const grains::GrainSystem<dim>& s
       for (const char* q : {"position_", "velocity_"})
         for (int a = 0; a < dim; ++a)
           if (m->free[std::size_t(a)]) c.push_back(q + fixed_tags[k] + "_" + axes[a]);
+  // a Lees-Edwards box: its mean stress, compression positive (contact part; kinetic part relative to
+  // the affine field), so that mu = -stress_xy / stress_yy (docs/grains.md, "Lees-Edwards boundaries")
+  if (system.periodic().lees_edwards)
+    for (const char* q : {"stress_", "kinetic_stress_"})
+      for (const char* ij : {"xx", "xy", "yx", "yy"}) c.push_back(std::string(q) + ij);
   return c;
 }
 
@@ -72,6 +77,9 @@ void grain_monitor_row(std::vector<double>& row, const grains::GrainSystem<dim>&
       for (int a = 0; a < dim; ++a)
         if (m->free[std::size_t(a)]) row.push_back(v[a]);
     }
+  if (system.periodic().lees_edwards)
+    for (const auto& sigma : {system.contact_stress(), system.kinetic_stress()})
+      row.insert(row.end(), {sigma(0, 0), sigma(0, 1), sigma(1, 0), sigma(1, 1)});
 }
 
 namespace {

@@ -1,0 +1,280 @@
+// Lees-Edwards boundaries (PeriodicBox::lees_edwards; docs/grains.md, "Lees-Edwards boundaries";
+// Lees & Edwards 1972, J. Phys. C 5, 1921): the images across the faces of y are shifted along x by
+// n s(t), s = gamma_dot L_y t (mod L_x), and move at n gamma_dot L_y e_x.
+// - Geometry: a pair touching only through the shifted image is found by the detection (its Verlet
+//   list and narrow phase), alone, with the gap and normal of the image, at shifts from 0.03 L_x to
+//   0.975 L_x and after s has crossed L_x (tolerance 1e-12 m, round-off of the positions); in a
+//   random packing, the detected contacts are those of a brute-force search over all pairs and their
+//   images at several times (the same pairs, gaps to 1e-12 m).
+// - The velocity jump: a frictionless pair at rest touching through the image, which the jump drives
+//   into each other at the angle theta: after a perfectly inelastic impact the normal velocity
+//   relative to the image is zero and the impulse is along the normal, v_a = -v_b =
+//   (gamma_dot L_y cos(theta) / 2) n (equal masses; momentum conserved): to the solver tolerance over
+//   the sub-step (1e-6 r / h).
+// - Kinematics: a free grain crossing a y face up or down keeps following its unwrapped straight
+//   line: x = x0 + v_x t - n s(t) (mod L_x), y = y0 + v_y t - n L_y, v_x - n gamma_dot L_y, its velocity
+//   relative to the affine field continuous (positions to 1e-12 m, velocities to 1e-12 m/s; spin
+//   unchanged bit for bit).
+// - Momentum: contact impulses come in equal and opposite pairs (through an image too), so the total
+//   x-momentum changes only by the wraps: Delta P_x = -gamma_dot L_y sum_b n_b m_b per step, P_y
+//   conserved; relative to the affine field, P'_x = sum m (v_x - gamma_dot (y - y_mid)) then changes
+//   by -gamma_dot sum m Delta y = -gamma_dot dt P_y per step (the wraps drop out): conserved when
+//   P_y = 0. Both to round-off (1e-12 of sum m |v|).
+// - Bad input: 3D, x or y not periodic, walls, fixed bodies are refused with the reason.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <map>
+#include <numbers>
+#include <random>
+#include <set>
+#include <string>
+#include <tuple>
+
+#include "grainflow/core/error.hpp"
+#include "helpers.hpp"
+
+using namespace grainflow;
+using namespace grainflow::grains;
+
+namespace {
+
+PeriodicBox<2> lees_box(double lx, double ly, double gamma_dot) {
+  PeriodicBox<2> box;
+  box.axis = {true, true};
+  box.hi = Vec2(lx, ly);
+  box.lees_edwards = true;
+  box.shear_rate = gamma_dot;
+  return box;
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+double wrap(double x, double period) { return x - std::floor(x / period) * period; }
+
+}  // namespace
+
+TEST(LeesEdwards, PairTouchingThroughTheShiftedImageIsFound) {
+  const double lx = 0.2, ly = 0.1, gamma_dot = 1.0, r = 0.01, gap = 0.0012;
+  const double theta = std::numbers::pi / 3, dist = 2 * r + gap;
+  // the image of b above the top face, up and right of a
+  for (double t : {0.3, 1.95, 2.3, 3.9, 4.0})
+    for (double xa : {0.18, 0.01, 0.1}) {
+      const double s = wrap(gamma_dot * ly * t, lx);
+      const Vec2 a(xa, 0.093), image = a + dist * Vec2(std::cos(theta), std::sin(theta));
+      const Vec2 b(wrap(image.x() - s, lx), image.y() - ly);
+      GrainSystem<2> sys;
+      sys.add_grain(a, r, 2500, 0);
+      sys.add_grain(b, r, 2500, 0);
+      sys.time = t;
+      sys.set_periodic(lees_box(lx, ly, gamma_dot));
+      ASSERT_TRUE(sys.step(1e-7).converged);  // at rest, the pair separating (the image moves at +0.1 m/s along x)
+      const auto& cs = sys.contacts();
+      ASSERT_EQ(cs.size(), 1u) << "t = " << t << ", x_a = " << xa;
+      EXPECT_EQ(cs.kind[0], ContactKind::particle);
+      EXPECT_NEAR(cs.gap[0], gap, 1e-12) << "t = " << t << ", x_a = " << xa;
+      const Vec2 n = cs.frame[0].col(0);  // from the image of b to a
+      EXPECT_NEAR(n.x(), -std::cos(theta), 1e-12) << "t = " << t << ", x_a = " << xa;
+      EXPECT_NEAR(n.y(), -std::sin(theta), 1e-12) << "t = " << t << ", x_a = " << xa;
+      EXPECT_EQ(cs.impulse[0][0], 0.0);
+    }
+}
+
+TEST(LeesEdwards, DetectionMatchesABruteForceSearchOfTheImages) {
+  const double lx = 0.03, ly = 0.02, gamma_dot = 7.0, r = 1e-3;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> jitter(-0.05e-3, 0.05e-3), radius(r, 1.2 * r);
+  GrainSystem<2> sys;
+  const int nx = 12, ny = 8;
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < ny; ++j)
+      sys.add_grain(Vec2((i + 0.5) * lx / nx + jitter(rng), (j + 0.5) * ly / ny + jitter(rng)), radius(rng), 2500, 0);
+  const PeriodicBox<2> box = lees_box(lx, ly, gamma_dot);
+  const double alert = 0.5 * sys.min_radius();
+  for (double t : {0.0, 0.01, 0.0137, 0.1, 0.21, 0.2143}) {
+    sys.time = t;
+    sys.set_periodic(box);
+    ASSERT_TRUE(sys.step(1e-9).converged);
+    // brute force: every pair, its nearest image at the shift of the sub-step's start
+    const double s = box.shift(t);
+    std::set<std::tuple<int, int>> expected;
+    std::map<std::tuple<int, int>, double> expected_gap;
+    for (int i = 0; i < int(sys.n_particles()); ++i)
+      for (int j = i + 1; j < int(sys.n_particles()); ++j) {
+        Vec2 best = Vec2::Constant(1e9);
+        for (int ny_ = -1; ny_ <= 1; ++ny_)
+          for (int nx_ = -2; nx_ <= 2; ++nx_) {
+            const Vec2 d = sys.particle_position(i) - sys.particle_position(j) - Vec2(ny_ * s + nx_ * lx, ny_ * ly);
+            if (d.norm() < best.norm()) best = d;
+          }
+        const double g = best.norm() - sys.particles.radius[i] - sys.particles.radius[j];
+        if (g < alert) expected.insert({i, j}), expected_gap[{i, j}] = g;
+      }
+    const auto& cs = sys.contacts();
+    std::set<std::tuple<int, int>> found;
+    int across = 0;
+    for (std::size_t c = 0; c < cs.size(); ++c) {
+      const std::tuple<int, int> key{cs.particle[c], cs.other[c]};
+      found.insert(key);
+      if (expected_gap.count(key)) {
+        EXPECT_NEAR(cs.gap[c], expected_gap[key], 1e-12) << "t = " << t;
+      }
+      across += std::abs(sys.particle_position(cs.particle[c]).y() - sys.particle_position(cs.other[c]).y()) > ly / 2;
+    }
+    EXPECT_EQ(found, expected) << "t = " << t;
+    EXPECT_GT(across, 3) << "t = " << t << ": no pair across the y faces";
+  }
+}
+
+TEST(LeesEdwards, VelocityJumpDrivesAnInelasticImpactThroughTheImage) {
+  const double lx = 0.2, ly = 0.1, gamma_dot = 2.0, r = 0.01, jump = gamma_dot * ly;
+  const double theta = std::numbers::pi / 6, dt = 1e-4;
+  // the image of b up and left of a, touching: the image moves at +jump along x, into a
+  const Vec2 n(std::cos(theta), -std::sin(theta));  // from the image to a
+  const Vec2 a(0.1, 0.095), image = a - 2 * r * n;
+  const double s = 0.0;  // t = 0
+  GrainSystem<2> sys;
+  sys.add_grain(a, r, 2500, 0);
+  sys.add_grain(Vec2(wrap(image.x() - s, lx), image.y() - ly), r, 2500, 0);
+  sys.set_periodic(lees_box(lx, ly, gamma_dot));
+  ASSERT_TRUE(sys.step(dt).converged);
+  const double h = sys.last_substep(), tolerance = 1e-6 * r / h;
+  const Vec2 expected = 0.5 * jump * std::cos(theta) * n;
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_NEAR(sys.bodies.v[0][k], expected[k], tolerance) << k;
+    EXPECT_NEAR(sys.bodies.v[1][k], -expected[k], tolerance) << k;
+  }
+  // the normal velocity relative to the image is nil
+  const Vec2 u = sys.bodies.v[0] - (sys.bodies.v[1] + jump * Vec2::UnitX());
+  EXPECT_NEAR(u.dot(n), 0.0, tolerance);
+  EXPECT_EQ(sys.contacts().size(), 1u);
+}
+
+TEST(LeesEdwards, LoneGrainCrossingAYFaceKeepsItsUnwrappedLine) {
+  const double lx = 0.2, ly = 0.1, gamma_dot = 3.0, jump = gamma_dot * ly, y_mid = 0.05, dt = 1e-3;
+  for (double vy : {0.4, -0.4}) {
+    const Vec2 x0(0.05, vy > 0 ? 0.075 : 0.025);
+    const Vec2 v0(gamma_dot * (x0.y() - y_mid) + 0.01, vy);
+    GrainSystem<2> sys;
+    sys.add_grain(x0, 0.01, 2500, 0, v0);
+    sys.bodies.omega[0][0] = 5.0;
+    const PeriodicBox<2> box = lees_box(lx, ly, gamma_dot);
+    sys.set_periodic(box);
+    int crossings = 0;
+    double last_y = x0.y(), last_peculiar = v0.x() - gamma_dot * (x0.y() - y_mid);
+    for (int k = 1; k <= 400; ++k) {
+      ASSERT_TRUE(sys.step(dt).converged);
+      const double t = k * dt, y = sys.bodies.x[0].y();
+      if (std::abs(y - last_y) > ly / 2) crossings += y < last_y ? 1 : -1;
+      last_y = y;
+      const int n = crossings;  // periods crossed upwards
+      const double s = box.shift(sys.time);
+      // the unwrapped line, moved to the image in the box
+      const double x_expected = wrap(x0.x() + v0.x() * t - n * s, lx), y_expected = x0.y() + vy * t - n * ly;
+      const double dx = std::abs(sys.bodies.x[0].x() - x_expected);
+      EXPECT_LT(std::min(dx, lx - dx), 1e-12) << "step " << k;
+      EXPECT_NEAR(y, y_expected, 1e-12) << "step " << k;
+      EXPECT_NEAR(sys.bodies.v[0].x(), v0.x() - n * jump, 1e-12) << "step " << k;
+      EXPECT_EQ(sys.bodies.v[0].y(), vy);
+      EXPECT_EQ(sys.bodies.omega[0][0], 5.0);
+      // relative to the affine field: continuous, changing by -gamma_dot v_y dt per step, across the face too
+      const double peculiar = sys.bodies.v[0].x() - gamma_dot * (y - y_mid);
+      EXPECT_NEAR(peculiar - last_peculiar, -gamma_dot * vy * dt, 1e-12) << "step " << k;
+      last_peculiar = peculiar;
+      EXPECT_GE(y, 0.0);
+      EXPECT_LT(y, ly);
+    }
+    EXPECT_EQ(std::abs(crossings), 2) << "v_y = " << vy;  // 0.075 + 0.16: across 0.1 and 0.2 (0.025 - 0.16: across 0 and -0.1)
+  }
+}
+
+TEST(LeesEdwards, MomentumChangesOnlyByTheWraps) {
+  const double lx = 0.02, ly = 0.01, gamma_dot = 20.0, jump = gamma_dot * ly, y_mid = 0.5 * ly;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> radius(0.9e-3, 1.05e-3), speed(-0.05, 0.05);
+  GrainSystem<2> sys;
+  sys.set_friction(0, 0, 0.5);
+  for (int i = 0; i < 9; ++i)
+    for (int j = 0; j < 4; ++j) {
+      const Vec2 x((i + 0.5) * lx / 9, (j + 0.5) * ly / 4);
+      sys.add_grain(x, radius(rng), 2500, 0, Vec2(gamma_dot * (x.y() - y_mid) + speed(rng), speed(rng)));
+    }
+  // no mean y-momentum: P'_x is then conserved
+  Vec2 p = Vec2::Zero();
+  double m_total = 0;
+  for (std::size_t b = 0; b < sys.n_bodies(); ++b) p += sys.mass(int(b)) * sys.bodies.v[b], m_total += sys.mass(int(b));
+  for (std::size_t b = 0; b < sys.n_bodies(); ++b) sys.bodies.v[b].y() -= p.y() / m_total;
+  sys.set_periodic(lees_box(lx, ly, gamma_dot));
+  auto momentum = [&] {
+    Vec2 q = Vec2::Zero();
+    double peculiar = 0, scale = 0;
+    for (std::size_t b = 0; b < sys.n_bodies(); ++b) {
+      const double m = sys.mass(int(b));
+      q += m * sys.bodies.v[b];
+      peculiar += m * (sys.bodies.v[b].x() - gamma_dot * (sys.bodies.x[b].y() - y_mid));
+      scale += m * sys.bodies.v[b].norm();
+    }
+    return std::tuple{q, peculiar, scale};
+  };
+  auto [p0, peculiar0, scale0] = momentum();
+  int wraps = 0, pushing_across = 0;
+  for (int k = 0; k < 300; ++k) {
+    const auto y_before = sys.bodies.x;
+    const auto [pa, peculiar_before, sa] = momentum();
+    (void)peculiar_before;
+    ASSERT_TRUE(sys.step(1e-3).converged);
+    const auto [pb, pec, sb] = momentum();
+    double wrap_term = 0;
+    for (std::size_t b = 0; b < sys.n_bodies(); ++b) {
+      const double dy = sys.bodies.x[b].y() - y_before[b].y();
+      const int n = dy < -ly / 2 ? 1 : (dy > ly / 2 ? -1 : 0);
+      wrap_term -= n * jump * sys.mass(int(b));
+      wraps += n != 0;
+    }
+    EXPECT_NEAR(pb.x() - pa.x(), wrap_term, 1e-12 * sa) << "step " << k;
+    EXPECT_NEAR(pb.y(), pa.y(), 1e-12 * sa) << "step " << k;
+    EXPECT_NEAR(pec, peculiar0, 1e-12 * scale0) << "step " << k;
+    const auto& cs = sys.contacts();
+    for (std::size_t c = 0; c < cs.size(); ++c)
+      pushing_across += cs.impulse[c][0] > 0 && std::abs(sys.particle_position(cs.particle[c]).y() -
+                                                          sys.particle_position(cs.other[c]).y()) > ly / 2;
+  }
+  EXPECT_GT(wraps, 10);
+  EXPECT_GT(pushing_across, 10);
+}
+
+TEST(LeesEdwards, UnsupportedSetUpsAreRefused) {
+  GrainSystem<2> walled;
+  walled.add_grain(Vec2(0.05, 0.05), 0.01, 2500, 0);
+  test::add_floor(walled, 0.05);
+  std::string e = error_of([&] { walled.set_periodic(lees_box(0.2, 0.1, 1.0)); });
+  EXPECT_NE(e.find("has no walls"), std::string::npos) << e;
+  GrainSystem<2> fixed;
+  fixed.add_grain(Vec2(0.05, 0.05), 0.01, 2500, 0);
+  fixed.set_fixed(0, true);
+  e = error_of([&] { fixed.set_periodic(lees_box(0.2, 0.1, 1.0)); });
+  EXPECT_NE(e.find("body 0 is fixed"), std::string::npos) << e;
+  GrainSystem<2> open_y;
+  open_y.add_grain(Vec2(0.05, 0.05), 0.01, 2500, 0);
+  PeriodicBox<2> box = lees_box(0.2, 0.1, 1.0);
+  box.axis[1] = false;
+  e = error_of([&] { open_y.set_periodic(box); });
+  EXPECT_NE(e.find("periodic along the flow axis x and the gradient axis y"), std::string::npos) << e;
+  GrainSystem<3> three;
+  three.add_grain(Vec3(0.05, 0.05, 0.05), 0.01, 2500, 0);
+  PeriodicBox<3> box3;
+  box3.axis = {true, true, true};
+  box3.hi = Vec3(0.2, 0.1, 0.1);
+  box3.lees_edwards = true;
+  box3.shear_rate = 1.0;
+  e = error_of([&] { three.set_periodic(box3); });
+  EXPECT_NE(e.find("2D only"), std::string::npos) << e;
+}
