@@ -3,7 +3,8 @@ gf_add_test(example_tests SOURCES test_examples.cpp LIBS grainflow::sim grainflo
 target_compile_definitions(example_tests PRIVATE GRAINFLOW_FALLBACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # examples/shear-cell-2d shortened to 1 s (plane shear between rough plates against the chute's mu(I)).
-gf_add_test(shear_cell_tests SOURCES test_shear_cell.cpp LIBS grainflow::sim grainflow::io)
+# and its Lees-Edwards case shortened to 2 s (homogeneous shear, about 12 s of CPU).
+gf_add_test(shear_cell_tests SOURCES test_shear_cell.cpp test_lees_edwards_shear.cpp LIBS grainflow::sim grainflow::io)
 target_compile_definitions(shear_cell_tests PRIVATE GRAINFLOW_FALLBACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # The example checks that need several realisations (more than 20 s each; ctest -L long, under 90 s).

@@ -2,7 +2,7 @@
 // Lees & Edwards 1972, J. Phys. C 5, 1921): the images across the faces of y are shifted along x by
 // n s(t), s = gamma_dot L_y t (mod L_x), and move at n gamma_dot L_y e_x.
 // - Geometry: a pair touching only through the shifted image is found by the detection (its Verlet
-//   list and narrow phase), alone, with the gap and normal of the image, at shifts from 0.03 L_x to
+//   list and narrow phase), alone, with the gap and normal of the image, at shifts from 0.15 L_x to
 //   0.975 L_x and after s has crossed L_x (tolerance 1e-12 m, round-off of the positions); in a
 //   random packing, the detected contacts are those of a brute-force search over all pairs and their
 //   images at several times (the same pairs, gaps to 1e-12 m).
@@ -20,6 +20,8 @@
 //   conserved; relative to the affine field, P'_x = sum m (v_x - gamma_dot (y - y_mid)) then changes
 //   by -gamma_dot sum m Delta y = -gamma_dot dt P_y per step (the wraps drop out): conserved when
 //   P_y = 0. Both to round-off (1e-12 of sum m |v|).
+// - The detection's Verlet list is exact under the sliding images: a sheared packing with it and with a
+//   full detection every sub-step run bit for bit alike.
 // - Bad input: 3D, x or y not periodic, walls, fixed bodies are refused with the reason.
 #include <gtest/gtest.h>
 
@@ -66,7 +68,7 @@ TEST(LeesEdwards, PairTouchingThroughTheShiftedImageIsFound) {
   const double lx = 0.2, ly = 0.1, gamma_dot = 1.0, r = 0.01, gap = 0.0012;
   const double theta = std::numbers::pi / 3, dist = 2 * r + gap;
   // the image of b above the top face, up and right of a
-  for (double t : {0.3, 1.95, 2.3, 3.9, 4.0})
+  for (double t : {0.3, 1.0, 1.95, 2.7, 3.45})  // s / L_x = 0.15, 0.5, 0.975, 0.35 and 0.725 past L_x
     for (double xa : {0.18, 0.01, 0.1}) {
       const double s = wrap(gamma_dot * ly * t, lx);
       const Vec2 a(xa, 0.093), image = a + dist * Vec2(std::cos(theta), std::sin(theta));
@@ -249,6 +251,44 @@ TEST(LeesEdwards, MomentumChangesOnlyByTheWraps) {
   }
   EXPECT_GT(wraps, 10);
   EXPECT_GT(pushing_across, 10);
+}
+
+TEST(LeesEdwards, VerletListIsExactInAShearedBox) {
+  // the same sheared packing with the detection's Verlet list and with a full detection every sub-step
+  // (verlet_skin_relative = 0): the same contacts at every step and the same run bit for bit (the list
+  // is a pure speed switch), the grains starting nearly at rest, so that at first the images slide past
+  // them at gamma_dot L_y = 0.4 m/s (the grains' own displacements do not bound the pairs' across the faces)
+  const double lx = 0.02, ly = 0.01, gamma_dot = 40.0;
+  auto build = [&](double skin) {
+    std::mt19937 rng(8);
+    std::uniform_real_distribution<double> radius(0.9e-3, 1.05e-3), speed(-0.05, 0.05);
+    GrainSystem<2> sys;
+    sys.set_friction(0, 0, 0.5);
+    sys.parameters.verlet_skin_relative = skin;
+    for (int i = 0; i < 9; ++i)
+      for (int j = 0; j < 4; ++j) {
+        const Vec2 x((i + 0.5) * lx / 9, (j + 0.5) * ly / 4);
+        sys.add_grain(x, radius(rng), 2500, 0, Vec2(speed(rng), speed(rng)));
+      }
+    sys.set_periodic(lees_box(lx, ly, gamma_dot));
+    return sys;
+  };
+  GrainSystem<2> listed = build(0.5), full = build(0.0);
+  for (int k = 0; k < 300; ++k) {
+    ASSERT_TRUE(listed.step(1e-3).converged);
+    ASSERT_TRUE(full.step(1e-3).converged);
+    // the contacts within the alert distance at the last sub-step, active or not: the same list
+    ASSERT_EQ(listed.contacts().size(), full.contacts().size()) << "step " << k;
+    for (std::size_t c = 0; c < full.contacts().size(); ++c) {
+      EXPECT_EQ(listed.contacts().key[c], full.contacts().key[c]) << "step " << k;
+    }
+  }
+  for (std::size_t b = 0; b < listed.n_bodies(); ++b)
+    for (int a = 0; a < 2; ++a) {
+      EXPECT_EQ(listed.bodies.x[b][a], full.bodies.x[b][a]) << "body " << b;
+      EXPECT_EQ(listed.bodies.v[b][a], full.bodies.v[b][a]) << "body " << b;
+    }
+  EXPECT_LT(listed.n_neighbour_builds(), full.n_neighbour_builds() / 2);
 }
 
 TEST(LeesEdwards, UnsupportedSetUpsAreRefused) {

@@ -1,0 +1,153 @@
+// Lees-Edwards boundaries through the driver (case keys periodic.shear_rate, periodic.affine_velocity;
+// docs/grains.md "Lees-Edwards boundaries"): a sheared 2D box restarts bit for bit from a checkpoint
+// written after grains crossed the y faces (the images' shift s(t) is a function of the checkpointed
+// time), monitors.csv has the stress columns, the affine start is the field gamma_dot (y - y_mid),
+// and what the boundaries do not support is refused naming periodic.shear_rate.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <string>
+
+#include "grainflow/core/error.hpp"
+#include "grainflow/io/monitors.hpp"
+#include "grainflow/io/vtk_read.hpp"
+#include "grainflow/sim/case.hpp"
+#include "grainflow/sim/simulation.hpp"
+#include "run_test_support.hpp"
+
+using namespace grainflow;
+
+namespace {
+
+using test_support::quiet;
+using test_support::scratch;
+using test_support::slurp;
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// 18 disks placed at random (solid fraction 0.26) sheared in a Lees-Edwards box, started on the affine
+// field (jump 30 * 0.012 = 0.36 m/s) plus 0.05 m/s along y (to cross the y faces).
+const char* sheared = R"(dim = 2
+gravity = [0.0, 0.0]
+[periodic]
+x = [0.0, 0.02]
+y = [0.0, 0.012]
+shear_rate = 30.0
+affine_velocity = true
+[time]
+dt = 1e-3
+end = 0.2
+[output]
+interval = 0.01
+checkpoint_interval = 0.1
+[contact]
+friction = 0.5
+[[grains]]
+generator = "random"
+count = 18
+seed = 4
+velocity = [0.0, 0.05]
+min = [0.0012, 0.0012]
+max = [0.0188, 0.0108]
+radius = 1e-3
+radius_max = 1.1e-3
+)";
+
+void expect_same_bytes(const std::string& a, const std::string& b) {
+  const std::string ca = slurp(a), cb = slurp(b);
+  ASSERT_FALSE(ca.empty()) << a;
+  ASSERT_EQ(ca.size(), cb.size()) << a << " vs " << b;
+  std::size_t first = 0;
+  while (first < ca.size() && ca[first] == cb[first]) ++first;
+  EXPECT_EQ(first, ca.size()) << a << " and " << b << " differ from byte " << first;
+}
+
+}  // namespace
+
+TEST(LeesEdwardsRun, ShearedBoxRestartsBitForBitAfterCrossings) {
+  const std::string a = scratch("lees_straight"), b = scratch("lees_restarted");
+  sim::run_case(sim::load_case_text(sheared, "lees.toml"), quiet(a));
+  sim::run_case(sim::load_case_text(sheared, "lees.toml", {"time.end=0.1"}), quiet(b));
+  sim::restart_run(b, {"time.end=0.2"}, quiet(b));
+  expect_same_bytes(a + "/checkpoint.bin", b + "/checkpoint.bin");
+  const auto ea = io::read_pvd(a + "/grains.pvd"), eb = io::read_pvd(b + "/grains.pvd");
+  ASSERT_EQ(ea.size(), eb.size());
+  expect_same_bytes(io::resolve_pvd_file(a + "/grains.pvd", ea.back()),
+                    io::resolve_pvd_file(b + "/grains.pvd", eb.back()));
+  // grains crossed the y faces before the cut (y jumping by more than half the period between outputs)
+  int crossings = 0;
+  std::vector<double> last;
+  for (const auto& e : ea) {
+    if (e.time > 0.1 + 1e-12) break;
+    const auto g = io::read_vtp(io::resolve_pvd_file(a + "/grains.pvd", e));
+    std::vector<double> y(g.points.size());
+    for (std::size_t p = 0; p < g.points.size(); ++p) y[p] = g.points[p].y();
+    for (std::size_t p = 0; p < last.size() && p < y.size(); ++p) crossings += std::abs(y[p] - last[p]) > 0.006;
+    last = y;
+  }
+  EXPECT_GT(crossings, 0) << "no grain crossed a y face before the checkpoint";
+  // the monitors: the stress columns, a shear stress of the sign of the shear (compression positive:
+  // stress_xy < 0 for gamma_dot > 0) and a positive pressure over the run
+  const auto m = io::read_monitor_csv(a + "/monitors.csv");
+  const auto sxy = m.column("stress_xy"), syy = m.column("stress_yy"), kxx = m.column("kinetic_stress_xx");
+  ASSERT_EQ(sxy.size(), syy.size());
+  double tau = 0, p = 0;
+  for (std::size_t i = sxy.size() / 2; i < sxy.size(); ++i) tau -= sxy[i], p += syy[i];
+  EXPECT_GT(tau, 0.0);
+  EXPECT_GT(p, 0.0);
+  EXPECT_GT(kxx.back(), 0.0);
+}
+
+TEST(LeesEdwardsRun, AffineStartIsTheShearField) {
+  const std::string dir = scratch("lees_affine");
+  sim::run_case(sim::load_case_text(sheared, "lees.toml", {"time.end=0.001", "output.interval=0.001"}), quiet(dir));
+  const auto e = io::read_pvd(dir + "/grains.pvd");
+  const auto g = io::read_vtp(io::resolve_pvd_file(dir + "/grains.pvd", e.front()));
+  const auto& v = g.point_data.get("velocity").float64;
+  ASSERT_EQ(v.size(), 3 * g.points.size());
+  for (std::size_t p = 0; p < g.points.size(); ++p) {
+    EXPECT_NEAR(v[3 * p], 30.0 * (g.points[p].y() - 0.006), 1e-12) << p;
+    EXPECT_EQ(v[3 * p + 1], 0.05) << p;
+  }
+}
+
+TEST(LeesEdwardsRun, UnsupportedCasesNameTheKey) {
+  auto load = [](const std::vector<std::string>& sets, const std::string& extra = "") {
+    return error_of([&] { sim::load_case_text(std::string(sheared) + extra, "lees.toml", sets); });
+  };
+  std::string e = load({"periodic.y=[]"});
+  EXPECT_NE(e.find("periodic.shear_rate needs the box periodic along the flow axis x and the gradient axis y"),
+            std::string::npos)
+      << e;
+  e = load({"contact.solver=\"apgd\""});
+  EXPECT_NE(e.find("periodic.shear_rate needs contact.solver"), std::string::npos) << e;
+  e = load({"periodic.shear_rate=0.0"});
+  EXPECT_NE(e.find("periodic.affine_velocity is true without periodic.shear_rate"), std::string::npos) << e;
+  e = load({}, "[[boundaries]]\nname = \"floor\"\nshape = \"polyline\"\npoints = [0.0, 0.0005, 0.02, 0.0005]\n");
+  EXPECT_NE(e.find("periodic.shear_rate is given with walls"), std::string::npos) << e;
+  e = load({}, "[[grains]]\ngenerator = \"csv\"\nfile = \"none.csv\"\nfixed = true\n");
+  EXPECT_NE(e.find("periodic.shear_rate is given with a fixed grain set (grains[1].fixed)"), std::string::npos) << e;
+  // 3D
+  const std::string three = R"(dim = 3
+[periodic]
+x = [0.0, 0.02]
+y = [0.0, 0.02]
+z = [0.0, 0.02]
+shear_rate = 1.0
+)";
+  e = error_of([&] { sim::load_case_text(three, "lees3.toml"); });
+  EXPECT_NE(e.find("periodic.shear_rate is given in a 3D case"), std::string::npos) << e;
+  // a restart cannot change the shear rate
+  const std::string run = scratch("lees-restart-key");
+  sim::run_case(sim::load_case_text(sheared, "lees.toml", {"time.end=0.002"}), quiet(run));
+  e = error_of([&] { sim::restart_run(run, {"periodic.shear_rate=10.0"}, quiet(run)); });
+  EXPECT_NE(e.find("periodic.shear_rate is held by the checkpoint"), std::string::npos) << e;
+}
