@@ -80,9 +80,10 @@ TEST(ShearCellExample, LeesEdwardsHomogeneousShearFollowsTheChutesMuOfI) {
   const double phi = area / (lx * ly);
   const double mu_chute = 0.290 + 0.983 * I, phi_chute = 0.805 - 0.287 * I;
   const double b_mu = 0.005 + 3 * se_mu + 0.983 * 3 * se_I, b_phi = 0.0035 + 0.287 * 3 * se_I;
-  std::printf("[shear-cell-2d, Lees-Edwards] P = %.2f Pa, tau = %.2f Pa, mu = %.4f +- %.4f (chute %.4f, bound %.4f), "
-              "I = %.4f +- %.4f, phi = %.4f (chute %.4f, bound %.4f), (sigma_xy - sigma_yx) / tau = %.2e\n",
-              P, tau, mu, se_mu, mu_chute, b_mu, I, se_I, phi, phi_chute, b_phi, asym / tau);
+  std::printf(
+      "[shear-cell-2d, Lees-Edwards] P = %.2f Pa, tau = %.2f Pa, mu = %.4f +- %.4f (chute %.4f, bound %.4f), "
+      "I = %.4f +- %.4f, phi = %.4f (chute %.4f, bound %.4f), (sigma_xy - sigma_yx) / tau = %.2e\n",
+      P, tau, mu, se_mu, mu_chute, b_mu, I, se_I, phi, phi_chute, b_phi, asym / tau);
   ASSERT_EQ(frames.front().size(), 800u);
   ASSERT_GT(tau, 0.0);
   ASSERT_GT(P, 0.0);

@@ -194,7 +194,8 @@ TEST(LeesEdwards, LoneGrainCrossingAYFaceKeepsItsUnwrappedLine) {
       EXPECT_GE(y, 0.0);
       EXPECT_LT(y, ly);
     }
-    EXPECT_EQ(std::abs(crossings), 2) << "v_y = " << vy;  // 0.075 + 0.16: across 0.1 and 0.2 (0.025 - 0.16: across 0 and -0.1)
+    EXPECT_EQ(std::abs(crossings), 2) << "v_y = "
+                                      << vy;  // 0.075 + 0.16: across 0.1 and 0.2 (0.025 - 0.16: across 0 and -0.1)
   }
 }
 
@@ -247,7 +248,7 @@ TEST(LeesEdwards, MomentumChangesOnlyByTheWraps) {
     const auto& cs = sys.contacts();
     for (std::size_t c = 0; c < cs.size(); ++c)
       pushing_across += cs.impulse[c][0] > 0 && std::abs(sys.particle_position(cs.particle[c]).y() -
-                                                          sys.particle_position(cs.other[c]).y()) > ly / 2;
+                                                         sys.particle_position(cs.other[c]).y()) > ly / 2;
   }
   EXPECT_GT(wraps, 10);
   EXPECT_GT(pushing_across, 10);
