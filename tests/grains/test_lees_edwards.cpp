@@ -25,6 +25,7 @@
 // - Bad input: 3D, x or y not periodic, walls, fixed bodies are refused with the reason.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <map>
@@ -101,7 +102,9 @@ TEST(LeesEdwards, DetectionMatchesABruteForceSearchOfTheImages) {
       sys.add_grain(Vec2((i + 0.5) * lx / nx + jitter(rng), (j + 0.5) * ly / ny + jitter(rng)), radius(rng), 2500, 0);
   const PeriodicBox<2> box = lees_box(lx, ly, gamma_dot);
   const double alert = 0.5 * sys.min_radius();
-  for (double t : {0.0, 0.01, 0.0137, 0.1, 0.21, 0.2143}) {
+  // s / L_x = 0, 0.047, 0.064, 0.25, 0.467, 0.7, 0.98, 1.0001: at 0.25 and 0.7, x + s and x - s fall in
+  // columns far apart (a wrong sign of the broad phase's shift is seen)
+  for (double t : {0.0, 0.01, 0.0137, 0.054, 0.1, 0.15, 0.21, 0.2143}) {
     sys.time = t;
     sys.set_periodic(box);
     ASSERT_TRUE(sys.step(1e-9).converged);
@@ -318,4 +321,201 @@ TEST(LeesEdwards, UnsupportedSetUpsAreRefused) {
   box3.shear_rate = 1.0;
   e = error_of([&] { three.set_periodic(box3); });
   EXPECT_NE(e.find("2D only"), std::string::npos) << e;
+}
+
+// A pair 0.1 r apart through the image across the top (bottom) face, its velocity relative to the
+// image nil (b's velocity plus the jump): body a crosses the face during the run; the contact is found
+// at every step with the same gap (1e-12 m: round-off of the positions), no impulse, one wrap.
+// (Reviewer RL's check.)
+TEST(LeesEdwards, StraddlingPairKeepsItsGapAcrossTheWrap) {
+  const double lx = 0.2, ly = 0.1, gamma_dot = 2.0, r = 0.01, gap = 0.001, jump = gamma_dot * ly, t0 = 0.77;
+  const double theta = std::numbers::pi / 3;
+  for (double sign : {1.0, -1.0}) {
+    GrainSystem<2> sys;
+    const Vec2 a(0.1, sign > 0 ? ly - 0.004 : 0.004);
+    const Vec2 image = a + sign * (2 * r + gap) * Vec2(std::cos(theta), std::sin(theta));
+    const PeriodicBox<2> box = lees_box(lx, ly, gamma_dot);
+    const double s = box.shift(t0);
+    const Vec2 b(wrap(image.x() - sign * s, lx), image.y() - sign * ly);
+    const Vec2 vb(0.01, sign * 0.3), va = vb + sign * jump * Vec2::UnitX();
+    sys.add_grain(a, r, 2500, 0, va);
+    sys.add_grain(b, r, 2500, 0, vb);
+    sys.time = t0;
+    sys.set_periodic(box);
+    int wrapped = 0;
+    for (int k = 0; k < 40; ++k) {
+      const double ya = sys.bodies.x[0].y();
+      ASSERT_TRUE(sys.step(1e-3).converged);
+      wrapped += std::abs(sys.bodies.x[0].y() - ya) > ly / 2;
+      ASSERT_EQ(sys.contacts().size(), 1u) << "step " << k;
+      EXPECT_NEAR(sys.contacts().gap[0], gap, 1e-12) << "step " << k << ", sign " << sign;
+      EXPECT_EQ(sys.contacts().impulse[0][0], 0.0);
+    }
+    EXPECT_EQ(wrapped, 1) << "sign " << sign;
+  }
+}
+
+namespace {
+
+// A sheared 9 x 4 packing (L_x = 0.02 m, L_y = 0.01 m, gamma_dot = 20 /s) on the affine field plus
+// random peculiar velocities, mu = 0.5, ten sub-steps a step at least (so that two runs whose speeds
+// differ by a uniform boost take the same sub-steps).
+constexpr double kLx = 0.02, kLy = 0.01, kRate = 20.0, kT0 = 0.0123;
+
+template <class Place>
+GrainSystem<2> sheared_packing(double gamma_dot, Place place) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> radius(0.9e-3, 1.05e-3), speed(-0.05, 0.05);
+  GrainSystem<2> sys;
+  sys.set_friction(0, 0, 0.5);
+  sys.parameters.min_substeps = 10;
+  const PeriodicBox<2> box = lees_box(kLx, kLy, gamma_dot);
+  for (int i = 0; i < 9; ++i)
+    for (int j = 0; j < 4; ++j) {
+      Vec2 x((i + 0.5) * kLx / 9, (j + 0.5) * kLy / 4);
+      Vec2 v(kRate * (x.y() - 0.5 * kLy) + speed(rng), speed(rng));
+      const double rr = radius(rng);
+      place(box, x, v);
+      sys.add_grain(x, rr, 2500, 0, v);
+    }
+  sys.time = kT0;
+  sys.set_periodic(box);
+  return sys;
+}
+
+}  // namespace
+
+// Invariance under translation along y: the packing moved by delta (wrapped through the sheared
+// images) and boosted by gamma_dot delta along x is the same flow: the same velocities relative to
+// the affine field (1e-6 m/s, against peculiar speeds ~0.05 m/s: the solver's tolerance) and the same
+// contact stress (1e-6 of its size), over 100 steps. (Reviewer RL's check.)
+TEST(LeesEdwards, TranslatedPackingIsTheSameFlow) {
+  auto moved = [](double delta) {
+    return [delta](const PeriodicBox<2>& box, Vec2& x, Vec2& v) {
+      x.y() += delta;
+      v.x() += kRate * delta;
+      int image = 0;
+      x = box.sheared_wrapped(x, box.shift(kT0), image);
+      v.x() -= image * box.jump_speed();
+    };
+  };
+  GrainSystem<2> a = sheared_packing(kRate, moved(0.0)), b = sheared_packing(kRate, moved(0.37 * kLy));
+  const double y_mid = 0.5 * kLy;
+  double worst = 0, worst_s = 0, scale_s = 0;
+  for (int k = 0; k < 100; ++k) {
+    const auto ra = a.step(1e-3), rb = b.step(1e-3);
+    ASSERT_TRUE(ra.converged && rb.converged);
+    ASSERT_EQ(ra.n_substeps, rb.n_substeps) << "step " << k;
+    for (std::size_t i = 0; i < a.n_bodies(); ++i) {
+      const double pa = a.bodies.v[i].x() - kRate * (a.bodies.x[i].y() - y_mid);
+      const double pb = b.bodies.v[i].x() - kRate * (b.bodies.x[i].y() - y_mid);
+      worst = std::max({worst, std::abs(pa - pb), std::abs(a.bodies.v[i].y() - b.bodies.v[i].y())});
+    }
+    worst_s = std::max(worst_s, (a.contact_stress() - b.contact_stress()).norm());
+    scale_s = std::max(scale_s, a.contact_stress().norm());
+  }
+  EXPECT_GT(scale_s, 0.0);
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_LT(worst_s, 1e-6 * scale_s);
+}
+
+// Mirror symmetry: the packing mirrored in x (x -> L_x - x, v_x -> -v_x) sheared at -gamma_dot is the
+// mirrored flow: sigma_xx, sigma_yy equal, sigma_xy, sigma_yx opposite (1e-6 of the stress's size,
+// the solver's tolerance) over 100 steps; and at -gamma_dot the mean shear stress sigma_xy > 0 (the
+// sign of the mean resistance to shear). (Reviewer RL's check.)
+TEST(LeesEdwards, MirroredPackingAtTheOppositeRate) {
+  auto as_is = [](const PeriodicBox<2>&, Vec2&, Vec2&) {};
+  auto mirrored = [](const PeriodicBox<2>&, Vec2& x, Vec2& v) {
+    x.x() = kLx - x.x();
+    v.x() = -v.x();
+  };
+  GrainSystem<2> a = sheared_packing(kRate, as_is), b = sheared_packing(-kRate, mirrored);
+  double worst = 0, scale = 0;
+  for (int k = 0; k < 100; ++k) {
+    ASSERT_TRUE(a.step(1e-3).converged);
+    ASSERT_TRUE(b.step(1e-3).converged);
+    const auto sa = a.contact_stress(), sb = b.contact_stress();
+    worst = std::max({worst, std::abs(sa(0, 0) - sb(0, 0)), std::abs(sa(1, 1) - sb(1, 1)),
+                      std::abs(sa(0, 1) + sb(0, 1)), std::abs(sa(1, 0) + sb(1, 0))});
+    scale = std::max(scale, sa.norm());
+  }
+  EXPECT_GT(scale, 0.0);
+  EXPECT_LT(worst, 1e-6 * scale);
+  double sxy = 0;
+  for (int k = 0; k < 200; ++k) {
+    ASSERT_TRUE(b.step(1e-3).converged);
+    sxy += b.contact_stress()(0, 1);
+  }
+  EXPECT_GT(sxy, 0.0);
+}
+
+// A grid of few cell rows along y: the rows below and above i's may be the same row (and a column
+// may come twice), so a pair could be listed twice; each pair is listed once: one contact for one
+// touching pair, at several shifts. (Reviewer RL's check; catches the duplicates not removed.)
+TEST(LeesEdwards, SmallGridListsEachPairOnce) {
+  for (double t : {0.0, 0.01, 0.3}) {
+    const double r = 0.01, ly = 0.085, lx = 0.2;
+    GrainSystem<2> sys;
+    sys.add_grain(Vec2(0.05, 0.03), r, 2500, 0);
+    sys.add_grain(Vec2(0.05, 0.03 + 2 * r + 0.001), r, 2500, 0);
+    sys.add_grain(Vec2(0.15, 0.07), r, 2500, 0);
+    sys.time = t;
+    sys.set_periodic(lees_box(lx, ly, 1.0));
+    ASSERT_TRUE(sys.step(1e-7).converged);
+    EXPECT_EQ(sys.contacts().size(), 1u) << "t = " << t;
+  }
+}
+
+// The kinetic stress is sum m v' v' / A with v' the velocity relative to the affine field
+// u = gamma_dot (y - y_mid) e_x: a grain on the field adds nothing; one with v' = (0.1, 0.2) m/s (its
+// v'_x less gamma_dot v_y dt after the step, as it moved along y) adds m v' v' / A (1e-9 relative:
+// round-off). (Reviewer RL's check; catches the stress taken with the absolute velocity.)
+TEST(LeesEdwards, KineticStressIsRelativeToTheAffineField) {
+  const double lx = 0.2, ly = 0.1, gamma_dot = 3.0, y_mid = 0.05, dt = 1e-4;
+  GrainSystem<2> sys;
+  sys.add_grain(Vec2(0.05, 0.02), 0.01, 2500, 0, Vec2(gamma_dot * (0.02 - y_mid), 0.0));
+  sys.add_grain(Vec2(0.15, 0.08), 0.01, 2500, 0, Vec2(gamma_dot * (0.08 - y_mid) + 0.1, 0.2));
+  sys.set_periodic(lees_box(lx, ly, gamma_dot));
+  ASSERT_TRUE(sys.step(dt).converged);
+  const auto k = sys.kinetic_stress();
+  const double m = sys.mass(1), area = lx * ly;
+  const double vx = 0.1 - gamma_dot * 0.2 * dt, vy = 0.2;
+  EXPECT_NEAR(k(0, 0), m * vx * vx / area, 1e-9 * m * vx * vx / area);
+  EXPECT_NEAR(k(0, 1), m * vx * vy / area, 1e-9 * m * vx * vy / area);
+  EXPECT_NEAR(k(1, 0), m * vx * vy / area, 1e-9 * m * vx * vy / area);
+  EXPECT_NEAR(k(1, 1), m * vy * vy / area, 1e-9 * m * vy * vy / area);
+}
+
+// The contact stress of a pair pressed together through the image: sigma = sum P (x) l / (A dt)
+// (docs/grains.md, "Lees-Edwards boundaries"), P the impulse on a, l = 2 r n the branch from b's
+// image to a (not x_a - x_b, across the box). The frictionless pair at rest, touching through the
+// image at the angle theta with the shift s = 0.35 L_x, is driven into each other by the jump: the
+// impulse is m v_a (a starts at rest), so sigma = m v_a (x) (2 r n) / (A dt), to round-off (1e-9 of
+// |sigma|); v_a = (gamma_dot L_y cos(theta) / 2) n to the solver tolerance (1e-6 r / h).
+TEST(LeesEdwards, ContactStressOfAPairPressedThroughTheImage) {
+  const double lx = 0.2, ly = 0.1, gamma_dot = 2.0, r = 0.01, jump = gamma_dot * ly, dt = 1e-4;
+  const double theta = std::numbers::pi / 6, t0 = 0.35 * lx / jump;
+  const Vec2 n(std::cos(theta), -std::sin(theta));  // from the image to a
+  const Vec2 a(0.1, 0.095), image = a - 2 * r * n;
+  const PeriodicBox<2> box = lees_box(lx, ly, gamma_dot);
+  GrainSystem<2> sys;
+  sys.add_grain(a, r, 2500, 0);
+  sys.add_grain(Vec2(wrap(image.x() - box.shift(t0), lx), image.y() - ly), r, 2500, 0);
+  sys.time = t0;
+  sys.set_periodic(box);
+  ASSERT_TRUE(sys.step(dt).converged);
+  const Eigen::Matrix2d expected = sys.mass(0) * sys.bodies.v[0] * (2 * r * n).transpose() / (lx * ly * dt);
+  const Eigen::Matrix2d sigma = sys.contact_stress();
+  EXPECT_GT(expected.norm(), 0.0);
+  for (int i = 0; i < 2; ++i)
+    for (int j = 0; j < 2; ++j) {
+      EXPECT_NEAR(sigma(i, j), expected(i, j), 1e-9 * expected.norm()) << i << j;
+    }
+  // compressive, along n (x) n: the stress's value from the impact
+  const double h = sys.last_substep(), p = sys.mass(0) * 0.5 * jump * std::cos(theta);
+  const Eigen::Matrix2d analytic = p * n * (2 * r * n).transpose() / (lx * ly * dt);
+  for (int i = 0; i < 2; ++i)
+    for (int j = 0; j < 2; ++j) {
+      EXPECT_NEAR(sigma(i, j), analytic(i, j), sys.mass(0) * 1e-6 * r / h * 2 * r / (lx * ly * dt)) << i << j;
+    }
 }
