@@ -519,3 +519,37 @@ TEST(LeesEdwards, ContactStressOfAPairPressedThroughTheImage) {
       EXPECT_NEAR(sigma(i, j), analytic(i, j), sys.mass(0) * 1e-6 * r / h * 2 * r / (lx * ly * dt)) << i << j;
     }
 }
+
+// The sub-step rule counts the images' speed: a packing at rest in a box sheared at gamma_dot, not
+// started on the affine field, has pairs across the y faces approaching at gamma_dot L_y (the image
+// slides past at the jump while both grains are at rest), which the grains' speeds (nil) do not
+// show. The first step's sub-steps cover it: n >= ceil(8 v dt / r_min) (the rule's factor 8,
+// docs/grains.md "Sub-steps"), v the largest speed of a pair within the alert distance across a face
+// relative to the image (brute force).
+TEST(LeesEdwards, SubStepsOfAStartFromRestCoverTheImagesSpeed) {
+  const double lx = 0.02, ly = 0.0078, dt = 1e-3;
+  for (double gamma_dot : {40.0, 200.0, -200.0}) {
+    std::mt19937 rng(8);
+    std::uniform_real_distribution<double> radius(0.9e-3, 1.05e-3);
+    GrainSystem<2> sys;
+    sys.set_friction(0, 0, 0.5);
+    for (int i = 0; i < 9; ++i)
+      for (int j = 0; j < 4; ++j)
+        sys.add_grain(Vec2((i + 0.25 + 0.5 * (j % 2)) * lx / 9, (j + 0.5) * ly / 4), radius(rng), 2500, 0);
+    const PeriodicBox<2> box = lees_box(lx, ly, gamma_dot);
+    sys.set_periodic(box);
+    const double alert = 0.5 * sys.min_radius(), s = box.shift(sys.time);
+    double v = 0.0;
+    for (int i = 0; i < int(sys.n_particles()); ++i)
+      for (int j = i + 1; j < int(sys.n_particles()); ++j) {
+        int image = 0;
+        const Vec2 d = box.sheared_nearest(sys.particle_position(i) - sys.particle_position(j), s, image);
+        if (image != 0 && d.norm() - sys.particles.radius[i] - sys.particles.radius[j] < alert)
+          v = std::max(v, std::abs(image * box.jump_speed()));  // both at rest: the image's speed
+      }
+    ASSERT_GT(v, 0.0) << "no pair across the faces";
+    const auto report = sys.step(dt);
+    EXPECT_TRUE(report.converged);
+    EXPECT_GE(report.n_substeps, static_cast<int>(std::ceil(8 * v * dt / sys.min_radius()))) << gamma_dot;
+  }
+}

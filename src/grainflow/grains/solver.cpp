@@ -211,7 +211,22 @@ StepReport GrainSystem<dim>::step(double dt) {
   int n = parameters.min_substeps;
   if (!particles.radius.empty()) {
     const double v_grains = std::max(max_grain_speed(), fixed_motion_speed(dt)) + gravity.norm() * dt;
-    const double v_max = v_grains + reachable_boundary_speed(dt, v_grains);
+    double v_max = v_grains + reachable_boundary_speed(dt, v_grains);
+    if (periodic_.lees_edwards && periodic_.shear_rate != 0.0) {
+      // Lees-Edwards box: the images across the y faces are bodies too, moving at v -+ gamma_dot L_y
+      // e_x (a box started from rest, not on the affine field: its grains at rest, their images at
+      // gamma_dot L_y). The rule counts the speeds of the images of the bodies that can come within
+      // the contact reach (2 r_max + alert) of a y face during the step, as it counts the bodies'.
+      const double y_lo = periodic_.lo[1], y_hi = periodic_.hi[1], jump = periodic_.jump_speed();
+      const double near = 2.0 * max_radius() + alert_distance() + v_grains * dt;
+      double v_images = 0.0;
+      for (std::size_t b = 0; b < bodies.size(); ++b) {
+        const double y = bodies.x[b][1], e = bodies.extent[b], spin = bodies.omega[b].norm() * e;
+        if (y_hi - y < near + e) v_images = std::max(v_images, (bodies.v[b] - jump * Vec::Unit(0)).norm() + spin);
+        if (y - y_lo < near + e) v_images = std::max(v_images, (bodies.v[b] + jump * Vec::Unit(0)).norm() + spin);
+      }
+      v_max = std::max(v_max, v_images + gravity.norm() * dt);
+    }
     n = std::max(n, static_cast<int>(std::ceil(parameters.substep_factor * v_max * dt / min_radius())));
   }
   n = std::max(n, 1);
@@ -316,6 +331,14 @@ bool GrainSystem<dim>::substep(double h, StepReport& report, double& residual) {
       at_rest_ = wall_speed < rest_threshold;
     }
     if (at_rest_) at_rest_ = fixed_contact_speed() < rest_threshold;
+    if (at_rest_ && periodic_.lees_edwards && !(std::abs(periodic_.jump_speed()) < rest_threshold)) {
+      // the images slide past at gamma_dot L_y: a pair touching across a y face is driven, as by a wall
+      const double half = 0.5 * (periodic_.hi[1] - periodic_.lo[1]);
+      for (std::size_t c = 0; c < contacts_.size() && at_rest_; ++c)
+        if (contacts_.kind[c] == ContactKind::particle &&
+            std::abs(particle_position(contacts_.particle[c])[1] - particle_position(contacts_.other[c])[1]) > half)
+          at_rest_ = false;
+    }
   }
   setup_contacts(h, tol);
   setup_driven_contacts();  // fixed sets with free axes (fixed_sets.cpp)
