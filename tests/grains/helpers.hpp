@@ -1,10 +1,13 @@
 #pragma once
 // Small builders shared by the grains tests.
 #include <array>
+#include <functional>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "grainflow/core/error.hpp"
 #include "grainflow/grains/generation.hpp"
 #include "grainflow/grains/grain_system.hpp"
 
@@ -101,6 +104,16 @@ void expect_kinetic_energy_never_increases(GrainSystem<dim>& s) {
     e = e1;
   }
   EXPECT_LT(e, 0.9 * e0);
+}
+
+// The message of the grainflow::Error that f throws ("" if none).
+inline std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
 }
 
 }  // namespace grainflow::grains::test

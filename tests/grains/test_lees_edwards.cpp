@@ -41,6 +41,8 @@
 using namespace grainflow;
 using namespace grainflow::grains;
 
+using test::error_of;
+
 namespace {
 
 PeriodicBox<2> lees_box(double lx, double ly, double gamma_dot) {
@@ -50,15 +52,6 @@ PeriodicBox<2> lees_box(double lx, double ly, double gamma_dot) {
   box.lees_edwards = true;
   box.shear_rate = gamma_dot;
   return box;
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 double wrap(double x, double period) { return x - std::floor(x / period) * period; }

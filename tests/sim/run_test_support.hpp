@@ -10,9 +10,11 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <string>
 
+#include "grainflow/core/error.hpp"
 #include "grainflow/sim/simulation.hpp"
 
 namespace grainflow::test_support {
@@ -44,6 +46,26 @@ inline std::string slurp(const std::string& path) {
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+// Two files equal byte for byte (the first differing byte named otherwise).
+inline void expect_same_bytes(const std::string& a, const std::string& b) {
+  const std::string ca = slurp(a), cb = slurp(b);
+  ASSERT_FALSE(ca.empty()) << a;
+  ASSERT_EQ(ca.size(), cb.size()) << a << " vs " << b;
+  std::size_t first = 0;
+  while (first < ca.size() && ca[first] == cb[first]) ++first;
+  EXPECT_EQ(first, ca.size()) << a << " and " << b << " differ from byte " << first;
+}
+
+// The message of the grainflow::Error that f throws ("" if none).
+inline std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
 }
 
 inline sim::RunSettings quiet(const std::string& dir) {

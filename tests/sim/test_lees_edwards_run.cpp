@@ -20,18 +20,10 @@ using namespace grainflow;
 
 namespace {
 
+using test_support::error_of;
+using test_support::expect_same_bytes;
 using test_support::quiet;
 using test_support::scratch;
-using test_support::slurp;
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 
 // 18 disks placed at random (solid fraction 0.26) sheared in a Lees-Edwards box, started on the affine
 // field (jump 30 * 0.012 = 0.36 m/s) plus 0.05 m/s along y (to cross the y faces).
@@ -60,15 +52,6 @@ max = [0.0188, 0.0108]
 radius = 1e-3
 radius_max = 1.1e-3
 )";
-
-void expect_same_bytes(const std::string& a, const std::string& b) {
-  const std::string ca = slurp(a), cb = slurp(b);
-  ASSERT_FALSE(ca.empty()) << a;
-  ASSERT_EQ(ca.size(), cb.size()) << a << " vs " << b;
-  std::size_t first = 0;
-  while (first < ca.size() && ca[first] == cb[first]) ++first;
-  EXPECT_EQ(first, ca.size()) << a << " and " << b << " differ from byte " << first;
-}
 
 }  // namespace
 
