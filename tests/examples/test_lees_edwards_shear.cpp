@@ -13,9 +13,9 @@
 //  - mu within b_mu of the chute's line at the measured I, phi (the box's, exact) within b_phi of its
 //    phi(I): b = the walled cell's largest deviation from the chute's law over I = 0.11-0.20 (README:
 //    0.005 in mu, 0.0035 in phi) plus three standard errors of the block means (mu's and, through the
-//    line's slope, I's). The full 5 s run (docs/grains.md, "Lees-Edwards boundaries") measured mu 0.0043 and
-//    phi 0.0030 above the line.
-// Fails (checked, docs/grains.md): the velocity jump left out of the sweeps (mu 0.375 at I = 0.200, 0.111
+//    line's slope, I's). The full 5 s run (docs/grains.md, "Lees-Edwards boundaries") measured mu 0.0028 and
+//    phi 0.0019 above the line.
+// Fails (checked with the earlier sub-step rule, docs/grains.md): the velocity jump left out of the sweeps (mu 0.375 at I = 0.200, 0.111
 // below the line), frictionless grains (contact.friction = 0: mu 0.440 at I = 0.404, law 0.687).
 #include <gtest/gtest.h>
 
