@@ -15,8 +15,8 @@
 //    0.005 in mu, 0.0035 in phi) plus three standard errors of the block means (mu's and, through the
 //    line's slope, I's). The full 5 s run (docs/grains.md, "Lees-Edwards boundaries") measured mu 0.0028 and
 //    phi 0.0019 above the line.
-// Fails (checked with the earlier sub-step rule, docs/grains.md): the velocity jump left out of the sweeps (mu 0.375 at I = 0.200, 0.111
-// below the line), frictionless grains (contact.friction = 0: mu 0.440 at I = 0.404, law 0.687).
+// Fails (checked with the earlier sub-step rule, docs/grains.md): the velocity jump left out of the sweeps (mu 0.375 at
+// I = 0.200, 0.111 below the line), frictionless grains (contact.friction = 0: mu 0.440 at I = 0.404, law 0.687).
 #include <gtest/gtest.h>
 
 #include <cmath>
