@@ -10,9 +10,11 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <string>
 
+#include "grainflow/core/error.hpp"
 #include "grainflow/sim/simulation.hpp"
 
 namespace grainflow::test_support {
@@ -54,6 +56,16 @@ inline void expect_same_bytes(const std::string& a, const std::string& b) {
   std::size_t first = 0;
   while (first < ca.size() && ca[first] == cb[first]) ++first;
   EXPECT_EQ(first, ca.size()) << a << " and " << b << " differ from byte " << first;
+}
+
+// The message of the grainflow::Error that f throws ("" if none).
+inline std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
 }
 
 inline sim::RunSettings quiet(const std::string& dir) {

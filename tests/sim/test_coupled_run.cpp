@@ -93,23 +93,9 @@ std::string write_case(const std::string& name, const std::string& text = rain_2
   return folder + "/case.toml";
 }
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using test_support::error_of;
 
-void expect_same_bytes(const std::string& a, const std::string& b) {
-  const std::string ca = slurp(a), cb = slurp(b);
-  ASSERT_FALSE(ca.empty()) << a;
-  ASSERT_EQ(ca.size(), cb.size()) << a << " vs " << b;
-  std::size_t first = 0;
-  while (first < ca.size() && ca[first] == cb[first]) ++first;
-  EXPECT_EQ(first, ca.size()) << a << " and " << b << " differ from byte " << first;
-}
+using test_support::expect_same_bytes;
 
 // A run cut at t_cut and restarted to t_end ends in the same bytes as the run straight to t_end:
 // checkpoint (grains, warm-start cache, fluid state), last grain and fluid outputs, monitors.

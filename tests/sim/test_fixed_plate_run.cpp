@@ -32,14 +32,7 @@ using test_support::quiet;
 using test_support::scratch;
 using test_support::slurp;
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using test_support::error_of;
 
 // Period 16 mm: a base row of 8 fixed disks of 1 mm at y = 0 (at rest, then moving at -0.02 m/s
 // along x from 0.05 s), grains up to 7.8 mm, a plate row at y = 9 mm moving at 0.05 m/s along x,

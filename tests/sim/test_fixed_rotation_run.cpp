@@ -32,14 +32,7 @@ using test_support::quiet;
 using test_support::scratch;
 using test_support::slurp;
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using test_support::error_of;
 
 // A box of 40 x 40 mm, grains of 1-1.1 mm falling from 14-38 mm onto a vane of 8 disks of 1 mm at
 // y = 10 mm, x 12-28 mm, turning about its centre under 0.02 N m/m (counter-clockwise; the grains weigh 0.08 N/m each).

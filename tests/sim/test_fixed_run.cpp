@@ -30,14 +30,7 @@ using test_support::quiet;
 using test_support::scratch;
 using test_support::slurp;
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using test_support::error_of;
 
 // Period 16 mm; a belt: a lattice row of 7 fixed disks of 1 mm at y = 0 moving at 0.1 m/s along x
 // (it crosses the period in 0.16 s); grains on it; a roof: a fixed row at rest at y = 9 mm.
@@ -76,14 +69,7 @@ fixed = true
 tag = "roof"
 )";
 
-void expect_same_bytes(const std::string& a, const std::string& b) {
-  const std::string ca = slurp(a), cb = slurp(b);
-  ASSERT_FALSE(ca.empty()) << a;
-  ASSERT_EQ(ca.size(), cb.size()) << a << " vs " << b;
-  std::size_t first = 0;
-  while (first < ca.size() && ca[first] == cb[first]) ++first;
-  EXPECT_EQ(first, ca.size()) << a << " and " << b << " differ from byte " << first;
-}
+using test_support::expect_same_bytes;
 
 }  // namespace
 

@@ -29,14 +29,7 @@ using test_support::quiet;
 using test_support::scratch;
 using test_support::slurp;
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using test_support::error_of;
 
 // Grains flowing down a periodic incline (gravity tilted by 25 degrees along x) on a floor spanning
 // the period.
@@ -89,14 +82,7 @@ shape = "triangles"
 points = [0.0, 0.0, 0.0,  0.02, 0.0, 0.0,  0.02, 0.02, 0.0,  0.0, 0.0, 0.0,  0.02, 0.02, 0.0,  0.0, 0.02, 0.0]
 )";
 
-void expect_same_bytes(const std::string& a, const std::string& b) {
-  const std::string ca = slurp(a), cb = slurp(b);
-  ASSERT_FALSE(ca.empty()) << a;
-  ASSERT_EQ(ca.size(), cb.size()) << a << " vs " << b;
-  std::size_t first = 0;
-  while (first < ca.size() && ca[first] == cb[first]) ++first;
-  EXPECT_EQ(first, ca.size()) << a << " and " << b << " differ from byte " << first;
-}
+using test_support::expect_same_bytes;
 
 // The chute straight to t_end and cut at t_cut then restarted: the same checkpoint and last output,
 // with grains that wrapped before the cut (their x decreased between two outputs while v_x > 0).

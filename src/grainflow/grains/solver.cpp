@@ -192,6 +192,7 @@ StepReport GrainSystem<dim>::step(double dt) {
                 "grains solver parameters (contact.warm_start_extrapolation)",
                 "0 starts each solve from the last reactions (the default); 1 extrapolates them linearly");
   if (periodic_.any()) check_wall_motions(periodic_);  // a motion set after the box (grain_system.cpp)
+  if (periodic_.lees_edwards) check_lees_edwards(periodic_);  // walls or fixed bodies added after the box
   if (!fixed_motion_.empty() && driven_of_body_.size() != bodies.size()) update_driven_sets();
   if (!driven_sets_.empty() && (parameters.anderson_depth > 0 || parameters.network_solver ||
                                 parameters.network_correction || any_rolling_friction()))
@@ -210,7 +211,22 @@ StepReport GrainSystem<dim>::step(double dt) {
   int n = parameters.min_substeps;
   if (!particles.radius.empty()) {
     const double v_grains = std::max(max_grain_speed(), fixed_motion_speed(dt)) + gravity.norm() * dt;
-    const double v_max = v_grains + reachable_boundary_speed(dt, v_grains);
+    double v_max = v_grains + reachable_boundary_speed(dt, v_grains);
+    if (periodic_.lees_edwards && periodic_.shear_rate != 0.0) {
+      // Lees-Edwards box: the images across the y faces are bodies too, moving at v -+ gamma_dot L_y
+      // e_x (a box started from rest, not on the affine field: its grains at rest, their images at
+      // gamma_dot L_y). The rule counts the speeds of the images of the bodies that can come within
+      // the contact reach (2 r_max + alert) of a y face during the step, as it counts the bodies'.
+      const double y_lo = periodic_.lo[1], y_hi = periodic_.hi[1], jump = periodic_.jump_speed();
+      const double near = 2.0 * max_radius() + alert_distance() + v_grains * dt;
+      double v_images = 0.0;
+      for (std::size_t b = 0; b < bodies.size(); ++b) {
+        const double y = bodies.x[b][1], e = bodies.extent[b], spin = bodies.omega[b].norm() * e;
+        if (y_hi - y < near + e) v_images = std::max(v_images, (bodies.v[b] - jump * Vec::Unit(0)).norm() + spin);
+        if (y - y_lo < near + e) v_images = std::max(v_images, (bodies.v[b] + jump * Vec::Unit(0)).norm() + spin);
+      }
+      v_max = std::max(v_max, v_images + gravity.norm() * dt);
+    }
     n = std::max(n, static_cast<int>(std::ceil(parameters.substep_factor * v_max * dt / min_radius())));
   }
   n = std::max(n, 1);
@@ -237,6 +253,7 @@ StepReport GrainSystem<dim>::step(double dt) {
       }
       accumulate_boundary_impulses(hh);
       if (!fixed_impulse_.empty()) accumulate_fixed_impulses();
+      if (periodic_.lees_edwards) accumulate_stress();
       integrate_positions(hh);
       store_warm_start(hh);
       ++report.n_substeps;
@@ -257,9 +274,12 @@ StepReport GrainSystem<dim>::step(double dt) {
   };
   const double t0 = time;
   boundaries.time = t0;  // the walls' clock restarts from the step's every step: no drift, nothing to save
+  if (periodic_.lees_edwards) stress_impulse_.setZero();
   for (int i = 0; i < n; ++i) advance(advance, h, 0);
   time = t0 + dt;
   wrap_positions();  // periodic box (grain_system.cpp)
+  if (periodic_.lees_edwards)
+    contact_stress_ = stress_impulse_ / (dt * (periodic_.hi[0] - periodic_.lo[0]) * (periodic_.hi[1] - periodic_.lo[1]));
 
   for (int t = 0; t < nt; ++t) {
     boundaries.tag_force[t] = boundary_impulse_[t] / dt;
@@ -311,6 +331,14 @@ bool GrainSystem<dim>::substep(double h, StepReport& report, double& residual) {
       at_rest_ = wall_speed < rest_threshold;
     }
     if (at_rest_) at_rest_ = fixed_contact_speed() < rest_threshold;
+    if (at_rest_ && periodic_.lees_edwards && !(std::abs(periodic_.jump_speed()) < rest_threshold)) {
+      // the images slide past at gamma_dot L_y: a pair touching across a y face is driven, as by a wall
+      const double half = 0.5 * (periodic_.hi[1] - periodic_.lo[1]);
+      for (std::size_t c = 0; c < contacts_.size() && at_rest_; ++c)
+        if (contacts_.kind[c] == ContactKind::particle &&
+            std::abs(particle_position(contacts_.particle[c])[1] - particle_position(contacts_.other[c])[1]) > half)
+          at_rest_ = false;
+    }
   }
   setup_contacts(h, tol);
   setup_driven_contacts();  // fixed sets with free axes (fixed_sets.cpp)
@@ -609,6 +637,8 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
   const double settle_tolerance = parameters.worklist * tolerance;
   SweepContact* const record = sweep_.data();
   SweepHead* const head = sweep_head_.data();
+  // Lees-Edwards box: per contact, the x velocity of b's image relative to b (detect_contacts); null otherwise
+  const double* const lees_jump = periodic_.lees_edwards ? lees_jump_.data() : nullptr;
   // Rolling resistance (docs/grains.md, "Rolling resistance"): only when some pair has it; a contact
   // whose pair has mu_r > 0 solves (p_t, M) together after its normal update (rolling_update below).
   const bool rolling = rolling_active_;
@@ -840,6 +870,7 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
       u -= v[b] + D::spin_cross(omega[b], k.rb);
     else
       u -= k.rb;  // the wall's velocity
+    if (lees_jump) u[0] -= lees_jump[c];  // b seen through a sheared image (a constant, as a wall's velocity)
     const typename CS::Frame& fr = k.frame;
     const Local ul = fr.transpose() * u;
     const double g = k.gap;

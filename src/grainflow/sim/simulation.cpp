@@ -47,6 +47,11 @@ std::vector<std::string> grain_monitor_columns(const grains::GrainSystem<dim>& s
   for (std::size_t k = 0; k < fixed_tags.size(); ++k)
     if (const auto* m = system.fixed_motion(int(k)); m && m->free_rotation)
       for (const char* q : {"angle_", "angular_velocity_"}) c.push_back(q + fixed_tags[k]);
+  // a Lees-Edwards box: its mean stress, compression positive (contact part; kinetic part relative to
+  // the affine field), so that mu = -stress_xy / stress_yy (docs/grains.md, "Lees-Edwards boundaries")
+  if (system.periodic().lees_edwards)
+    for (const char* q : {"stress_", "kinetic_stress_"})
+      for (const char* ij : {"xx", "xy", "yx", "yy"}) c.push_back(std::string(q) + ij);
   return c;
 }
 
@@ -81,6 +86,9 @@ void grain_monitor_row(std::vector<double>& row, const grains::GrainSystem<dim>&
       row.push_back(system.fixed_set_angle(int(k)));
       row.push_back(system.fixed_set_angular_velocity(int(k)));
     }
+  if (system.periodic().lees_edwards)
+    for (const auto& sigma : {system.contact_stress(), system.kinetic_stress()})
+      row.insert(row.end(), {sigma(0, 0), sigma(0, 1), sigma(1, 0), sigma(1, 1)});
 }
 
 namespace {
