@@ -425,6 +425,34 @@ TEST(FreeSetInAFluid, ResolvedGrainsInAFreeSetAreRefused) {
   }
 }
 
+// (v b) A freely rotating set does not take the fluid's torque into its motion: refused at the step, naming
+// the set (the case file refuses it at load: CoupledRun.FreelyRotatingFixedSetInAFluidIsRefused).
+TEST(FreeSetInAFluid, FreelyRotatingSetIsRefused) {
+  const auto m = mesh::structured_box<2>(Vec<2>::Zero(), Vec<2>(W, W), {16, 16});
+  fluid::Parameters<2> fp;
+  fp.density = rho_f;
+  fp.viscosity = mu;
+  fluid::Solver<2> fluid(m, fp);
+  fluid.set_wall("bottom");
+  fluid.set_wall("top");
+  fluid.set_wall("left");
+  fluid.set_wall("right");
+  grains::GrainSystem<2> grains;
+  for (int k = 0; k < 3; ++k)
+    grains.set_fixed_group(grains.add_grain(Vec<2>((0.4 + 0.1 * k) * W, 0.5 * W), 0.2 * W / 16, rho_s, 0), 0);
+  grains::GrainSystem<2>::FixedMotion motion;
+  motion.free_rotation = true;
+  grains.set_fixed_motion(0, motion);
+  CoupledStepper<2> stepper(grains, fluid, m, CoupledParameters{});
+  try {
+    stepper.step(1e-3);
+    ADD_FAILURE() << "a freely rotating set in a fluid was accepted";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("fixed group 0 rotates freely"), std::string::npos) << what;
+  }
+}
+
 // (vi) A one-grain set is a free grain. One disk (d = 0.3 mm, the row's) in a closed 1 x 3 cm box of the
 // water-like fluid, set moving at 2 mm/s along x: once as a fixed set free along x and y (load 0), once
 // left free; the same fluid, scheme and 64 grain sub-steps in both (min_substeps: the count follows the

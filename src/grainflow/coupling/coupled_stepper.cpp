@@ -853,15 +853,6 @@ void CoupledStepper<dim>::driven_set_pressure_coupling(double dt, double theta) 
   const int n_groups = g.n_fixed_groups();
   for (int group = 0; group < n_groups; ++group) {
     const auto* motion = g.fixed_motion(group);
-    if (motion && motion->free_rotation) {
-      const auto group_index = static_cast<std::size_t>(group);
-      const std::string name = group_index < fixed_set_names_.size() && !fixed_set_names_[group_index].empty()
-                                   ? fixed_set_names_[group_index]
-                                   : "fixed group " + std::to_string(group);
-      throw Error(name + " rotates freely (free_rotation) in a coupled run", "the fluid's force and torque",
-                  "a freely rotating fixed set does not take the fluid's torque into its motion (not supported "
-                  "yet): run it without fluid, or impose its angular velocity");
-    }
     if (!motion || !motion->any_free()) continue;
     const auto tag = static_cast<unsigned char>(group + 1);
     double mass = 0.0, beta = 0.0, volume = 0.0;
@@ -1102,24 +1093,17 @@ void CoupledStepper<dim>::hold_driven_sets(double dt, double theta, CoupledRepor
   const int n_groups = g.n_fixed_groups();
   for (int group = 0; group < n_groups; ++group) {
     const auto* motion = g.fixed_motion(group);
-    if (motion && motion->free_rotation) {
-      const auto group_index = static_cast<std::size_t>(group);
-      const std::string name = group_index < fixed_set_names_.size() && !fixed_set_names_[group_index].empty()
-                                   ? fixed_set_names_[group_index]
-                                   : "fixed group " + std::to_string(group);
-      throw Error(name + " rotates freely (free_rotation) in a coupled run", "the fluid's force and torque",
+    if (motion && motion->free_rotation)
+      throw Error(fixed_set_name(group) + " rotates freely (free_rotation) in a coupled run",
+                  "the fluid's force and torque",
                   "a freely rotating fixed set does not take the fluid's torque into its motion (not supported "
                   "yet): run it without fluid, or impose its angular velocity");
-    }
     if (!motion || !motion->any_free()) continue;
     const auto tag = static_cast<unsigned char>(group + 1);
     for (std::size_t q = 0; q < force_.size(); ++q)
       if (bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag &&
           (beta_resolved_[q] > 0.0 || shell_blend_[q] > 0.0 || shell_target_[q] > 0.0)) {
-        const auto group_index = static_cast<std::size_t>(group);
-        const std::string name = group_index < fixed_set_names_.size() && !fixed_set_names_[group_index].empty()
-                                     ? fixed_set_names_[group_index]
-                                     : "fixed group " + std::to_string(group);
+        const std::string name = fixed_set_name(group);
         char figures[160];
         std::snprintf(figures, sizeof figures, "d / h = %.3g (d = %.4g m, the element size h = %.4g m)",
                       2.0 * radius_[q] / element_size_[q], 2.0 * radius_[q], element_size_[q]);

@@ -537,6 +537,12 @@ class CoupledStepper {
   // the velocity at the grain (its drag at u^n), the shell's pressure force.
   std::vector<double> shell_target_, shell_sigma_, default_law_beta_;
   std::vector<std::string> fixed_set_names_;  // set_fixed_set_names
+  // fixed group `group`'s name for messages: set_fixed_set_names' entry, or "fixed group <group>"
+  std::string fixed_set_name(int group) const {
+    const auto k = static_cast<std::size_t>(group);
+    return k < fixed_set_names_.size() && !fixed_set_names_[k].empty() ? fixed_set_names_[k]
+                                                                       : "fixed group " + std::to_string(group);
+  }
   // The total-force blend's share mu in the d/h ramps (1 where sigma_scale = 1, falling to 0 inside the
   // ramps, where the linear blend takes the rest) and that linear blend's shell weight (1 - mu) sigma_lin.
   std::vector<double> shell_mix_, shell_linear_;
