@@ -394,18 +394,31 @@ TEST(FreeSetInAFluid, FluidReceivesExactlyTheReactionOfTheSetsFluidForce) {
   EXPECT_LT(grains.fixed_set_velocity(0).y(), 0.0);
 }
 
-// (v) A free set's grains must be unresolved: a disk wider than its elements (d = 3 h) in a free set is
-// refused at the step, naming the set.
-TEST(FreeSetInAFluid, ResolvedGrainsInAFreeSetAreRefused) {
+namespace {
+
+// The message of the error that the first coupled step of `grains` in a closed W x W box of 16 x 16
+// elements, with the fluid at rest, throws ("" if none).
+std::string first_step_error(grains::GrainSystem<2>& grains, const CoupledParameters& cp) {
   const auto m = mesh::structured_box<2>(Vec<2>::Zero(), Vec<2>(W, W), {16, 16});
   fluid::Parameters<2> fp;
   fp.density = rho_f;
   fp.viscosity = mu;
   fluid::Solver<2> fluid(m, fp);
-  fluid.set_wall("bottom");
-  fluid.set_wall("top");
-  fluid.set_wall("left");
-  fluid.set_wall("right");
+  for (const char* side : {"bottom", "top", "left", "right"}) fluid.set_wall(side);
+  CoupledStepper<2> stepper(grains, fluid, m, cp);
+  try {
+    stepper.step(1e-3);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+// (v) A free set's grains must be unresolved: a disk wider than its elements (d = 3 h) in a free set is
+// refused at the step, naming the set.
+TEST(FreeSetInAFluid, ResolvedGrainsInAFreeSetAreRefused) {
   grains::GrainSystem<2> grains;
   const int b = grains.add_grain(Vec<2>(0.5 * W, 0.5 * W), 1.5 * W / 16, rho_s, 0);
   grains.set_fixed_group(b, 0);
@@ -414,43 +427,24 @@ TEST(FreeSetInAFluid, ResolvedGrainsInAFreeSetAreRefused) {
   grains.set_fixed_motion(0, motion);
   CoupledParameters cp;
   cp.porosity = PorosityMethod::overlap;
-  CoupledStepper<2> stepper(grains, fluid, m, cp);
-  try {
-    stepper.step(1e-3);
-    ADD_FAILURE() << "a resolved grain in a free set was accepted";
-  } catch (const Error& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find("fixed group 0"), std::string::npos) << what;
-    EXPECT_NE(what.find("unresolved"), std::string::npos) << what;
-  }
+  const std::string what = first_step_error(grains, cp);
+  ASSERT_FALSE(what.empty()) << "a resolved grain in a free set was accepted";
+  EXPECT_NE(what.find("fixed group 0"), std::string::npos) << what;
+  EXPECT_NE(what.find("unresolved"), std::string::npos) << what;
 }
 
 // (v b) A freely rotating set does not take the fluid's torque into its motion: refused at the step, naming
 // the set (the case file refuses it at load: CoupledRun.FreelyRotatingFixedSetInAFluidIsRefused).
 TEST(FreeSetInAFluid, FreelyRotatingSetIsRefused) {
-  const auto m = mesh::structured_box<2>(Vec<2>::Zero(), Vec<2>(W, W), {16, 16});
-  fluid::Parameters<2> fp;
-  fp.density = rho_f;
-  fp.viscosity = mu;
-  fluid::Solver<2> fluid(m, fp);
-  fluid.set_wall("bottom");
-  fluid.set_wall("top");
-  fluid.set_wall("left");
-  fluid.set_wall("right");
   grains::GrainSystem<2> grains;
   for (int k = 0; k < 3; ++k)
     grains.set_fixed_group(grains.add_grain(Vec<2>((0.4 + 0.1 * k) * W, 0.5 * W), 0.2 * W / 16, rho_s, 0), 0);
   grains::GrainSystem<2>::FixedMotion motion;
   motion.free_rotation = true;
   grains.set_fixed_motion(0, motion);
-  CoupledStepper<2> stepper(grains, fluid, m, CoupledParameters{});
-  try {
-    stepper.step(1e-3);
-    ADD_FAILURE() << "a freely rotating set in a fluid was accepted";
-  } catch (const Error& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find("fixed group 0 rotates freely"), std::string::npos) << what;
-  }
+  const std::string what = first_step_error(grains, CoupledParameters{});
+  ASSERT_FALSE(what.empty()) << "a freely rotating set in a fluid was accepted";
+  EXPECT_NE(what.find("fixed group 0 rotates freely"), std::string::npos) << what;
 }
 
 // (vi) A one-grain set is a free grain. One disk (d = 0.3 mm, the row's) in a closed 1 x 3 cm box of the

@@ -848,6 +848,22 @@ void CoupledStepper<dim>::pressure_coupling_step(double dt, double theta) {
 // gradients that vary over the set (it answers to their mean only), and kappa is a scalar, so the
 // set's imposed axes get the response too.
 template <int dim>
+typename CoupledStepper<dim>::DrivenSetSums CoupledStepper<dim>::driven_set_sums(int group) const {
+  const auto& g = *grains_;
+  const auto tag = static_cast<unsigned char>(group + 1);
+  DrivenSetSums sums;
+  for (std::size_t b = 0; b < g.n_bodies(); ++b)
+    if (g.bodies.fixed[b] == tag) {
+      sums.mass += g.mass(static_cast<int>(b));
+      sums.beta += beta_body_[b];
+      ++sums.n_members;
+    }
+  const auto* motion = g.fixed_motion(group);
+  if (motion && motion->mass > 0.0) sums.mass = motion->mass;
+  return sums;
+}
+
+template <int dim>
 void CoupledStepper<dim>::driven_set_pressure_coupling(double dt, double theta) {
   const auto& g = *grains_;
   const int n_groups = g.n_fixed_groups();
@@ -855,14 +871,10 @@ void CoupledStepper<dim>::driven_set_pressure_coupling(double dt, double theta) 
     const auto* motion = g.fixed_motion(group);
     if (!motion || !motion->any_free()) continue;
     const auto tag = static_cast<unsigned char>(group + 1);
-    double mass = 0.0, beta = 0.0, volume = 0.0;
-    for (std::size_t b = 0; b < g.n_bodies(); ++b)
-      if (g.bodies.fixed[b] == tag) {
-        mass += g.mass(static_cast<int>(b));
-        beta += beta_body_[b];
-      }
-    if (motion->mass > 0.0) mass = motion->mass;
+    const DrivenSetSums sums = driven_set_sums(group);
+    const double mass = sums.mass, beta = sums.beta;
     if (!(mass > 0.0)) continue;
+    double volume = 0.0;
     for (std::size_t q = 0; q < kappa_grain_.size(); ++q)
       if (g.bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag)
         volume += (law_weight_[q] - shell_blend_[q]) * volume_[q];
@@ -1121,15 +1133,9 @@ void CoupledStepper<dim>::hold_driven_sets(double dt, double theta, CoupledRepor
                                "false, mesh the fluid with elements at least 3 d wide where it moves, or impose its "
                                "velocity on every axis (leave out its `free`)");
       }
-    double mass = 0.0, beta = 0.0;
-    int n_members = 0;
-    for (std::size_t b = 0; b < g.n_bodies(); ++b)
-      if (bodies.fixed[b] == tag) {
-        mass += g.mass(static_cast<int>(b));
-        beta += beta_body_[b];
-        ++n_members;
-      }
-    if (motion->mass > 0.0) mass = motion->mass;
+    const DrivenSetSums sums = driven_set_sums(group);
+    const double mass = sums.mass, beta = sums.beta;
+    const int n_members = sums.n_members;
     if (!(mass > 0.0)) continue;  // GrainSystem::step refuses it
     const double a = dt * beta / mass;
     report.max_implicit_factor = std::max(report.max_implicit_factor, a);

@@ -469,6 +469,13 @@ class CoupledStepper {
   void hold_driven_sets(double dt, double theta, CoupledReport& report);
   // kappa_grain_ of the grains of fixed sets with free axes (pressure_coupling_step's last stage).
   void driven_set_pressure_coupling(double dt, double theta);
+  // A set with free axes: its mass (the motion's `mass` if given, else its bodies'), the sum of its
+  // bodies' beta_body_ and its number of bodies (hold_driven_sets, driven_set_pressure_coupling)
+  struct DrivenSetSums {
+    double mass = 0.0, beta = 0.0;
+    int n_members = 0;
+  };
+  DrivenSetSums driven_set_sums(int group) const;
   // fixed_force_ and fixed_torque_ per fixed group from force_ and torque_, lever arms from `centres`
   // (the bodies' centres at the same time).
   void sum_fixed_sets(const std::vector<Point>& centres);

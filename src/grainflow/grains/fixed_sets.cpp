@@ -222,11 +222,6 @@ double GrainSystem<dim>::fixed_set_angle(int group) const {
   return 0.0;
 }
 
-// The rotation's centre (the pivot, or the mass-weighted mean of the bodies' centres), the mass
-// centre, the moment of inertia about the axis through the centre (the motion's, or the sum of each
-// body's own about its centre plus m |r_perp|^2) and the set's extent about the centre, max |r| +
-// extent, from the bodies' present positions and orientations: a function of the state only, so a
-// restarted run recomputes the same values.
 template <int dim>
 std::vector<int> GrainSystem<dim>::group_members(int group) const {
   std::vector<int> members;
@@ -235,6 +230,11 @@ std::vector<int> GrainSystem<dim>::group_members(int group) const {
   return members;
 }
 
+// The rotation's centre (the pivot, or the mass-weighted mean of the bodies' centres), the mass
+// centre, the moment of inertia about the axis through the centre (the motion's, or the sum of each
+// body's own about its centre plus m |r_perp|^2) and the set's extent about the centre, max |r| +
+// extent, from the bodies' present positions and orientations: a function of the state only, so a
+// restarted run recomputes the same values.
 template <int dim>
 typename GrainSystem<dim>::RotationMeasure GrainSystem<dim>::measure_rotating_set(const DrivenSet& d) const {
   const FixedMotion& m = fixed_motion_[std::size_t(d.group)];
