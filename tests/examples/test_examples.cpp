@@ -4,10 +4,12 @@
 // the full runs.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
 #include <set>
+#include <utility>
 
 #include "example_support.hpp"
 #include "grainflow/fluid/linear_solver.hpp"
@@ -926,6 +928,30 @@ TEST(ChuteExample, SteadyFlowCarriesItsWeightOnTheBaseWithABagnoldProfile) {
   EXPECT_LT(u_base, 0.25 * u_s);
 }
 
+namespace {
+// Mean displacement along x of the free grains between the frames at t0 and t1 (inclusive), each grain
+// followed by its body id, summing its minimum-image steps (period L) between consecutive frames; and
+// the number of grains followed.
+std::pair<double, std::size_t> mean_x_displacement(const std::vector<Frame>& all, double t0, double t1, double L) {
+  std::map<int, double> dx, last;
+  for (const Frame& f : all) {
+    if (f.time < t0 - 1e-9 || f.time > t1 + 1e-9) continue;
+    for (std::size_t i = 0; i < f.size(); ++i) {
+      const auto it = last.find(f.body[i]);
+      if (it != last.end()) {
+        double step = f.x[i].x() - it->second;
+        step -= L * std::round(step / L);
+        dx[f.body[i]] += step;
+      }
+      last[f.body[i]] = f.x[i].x();
+    }
+  }
+  double mean = 0;
+  for (const auto& [body, d] : dx) mean += d / double(dx.size());
+  return {mean, dx.size()};
+}
+}  // namespace
+
 // chute-2d stopped: 300 disks (7.7 d) at 17 degrees, below this thin layer's arrest angle (it flows at
 // 18 degrees: kinetic energy 9e-3 J/m at 1.5 s; stopped here, 2.9e-8 J/m at 1.5 s), dropped and settled
 // for 1.5 s, then continued from the checkpoint to 3 s twice: with the default resting accuracy
@@ -967,20 +993,8 @@ TEST(ChuteExample, StoppedLayerCreepIsTheSolversRestingResidual) {
     for (Frame& f : read_frames(dir))
       if (f.time >= t0 - 1e-9 && f.time <= t1 + 1e-9) frames.push_back(std::move(f));
     EXPECT_EQ(frames.size(), 21u);
-    std::map<int, double> dx, last;
-    for (const Frame& f : frames)
-      for (std::size_t i = 0; i < f.size(); ++i) {
-        const auto it = last.find(f.body[i]);
-        if (it != last.end()) {
-          double step = f.x[i].x() - it->second;
-          step -= L * std::round(step / L);
-          dx[f.body[i]] += step;
-        }
-        last[f.body[i]] = f.x[i].x();
-      }
-    double mean = 0;
-    for (const auto& [body, d] : dx) mean += d / double(dx.size());
-    EXPECT_EQ(dx.size(), 300u);
+    const auto [mean, grains] = mean_x_displacement(frames, t0, t1, L);
+    EXPECT_EQ(grains, 300u);
     return mean;
   };
   const double loose = creep("rest0.1", {"time.end=3"});
@@ -989,6 +1003,57 @@ TEST(ChuteExample, StoppedLayerCreepIsTheSolversRestingResidual) {
               loose, tight);
   EXPECT_GT(loose, 5e-6);
   EXPECT_LT(std::abs(tight), loose / 10);
+}
+
+// chute-2d arrest of the thin layer at the tight resting accuracy (contact.rest_tolerance = 0.01, the
+// setting README.md "Arrest angles at rest_tolerance 0.01" asks for arrest studies): 300 disks (7.2 d at
+// rest), the creep test's layer (seed 3, grains[0].max = [0.08, 0.03]), dropped and run from t = 0 to
+// 3 s at two angles either side of its measured arrest angle (session 22, reference build at b2b085d,
+// runs from t = 0 at rest_tolerance 0.01 to 3 s): seed 3 stops at 16.5, 17, 17.5 and 17.75 and flows at
+// 17.875, 18 and 19 degrees; seed 5 (another fill) stops at 16.5, 17 and 17.5 and flows at 18, 19 and 20;
+// seed 4 stops at 16.5 to 18 and flows at 19 and 20. So the realisation moves this layer's arrest angle
+// within 17.5-19 degrees, and the test's angles keep clear of that band: 17 and 19 degrees. Checked over
+// [2, 3] s:
+//  - at 17 degrees the layer is stopped, not creeping: the mean x displacement of the free grains below
+//    1e-6 m (a mean velocity of 1e-6 m/s, 5e-4 d/s; measured 5.7e-8 m; with the default rest_tolerance
+//    0.1 this layer creeps by 2.1e-5 m over the window, the creep test above) and its kinetic energy below
+//    1e-8 J/m throughout (measured at most 6.2e-10 J/m);
+//  - at 19 degrees it flows: mean displacement above 20 mm (10 d; measured 118 mm) and kinetic energy
+//    above 3e-3 J/m throughout (measured at least 1.7e-2 J/m).
+// The flowing side does not depend on rest_tolerance (the resting accuracy applies only once every grain
+// is slower than 2 tol / h: the 900-disk runs at 16.25 degrees with 0.1 and 0.01 are the same bit for bit
+// until t = 1.94 s, when that layer arrests); the stopped side does (the creep test). A solver change
+// that moves the trajectory may move these arrest angles: re-measure them, do not widen the bounds.
+// Fails with rest_tolerance 0.1 (17 degrees: 2.1e-5 m, kinetic energy up to 2.3e-6 J/m) and with the
+// angles moved into seed 3's band (18 and 17.75 degrees: the first flows, the second stops).
+TEST(ChuteExample, ThinLayerStopsBelowItsArrestAngleAndFlowsAboveAtTightRestingAccuracy) {
+  const double L = 0.08, t0 = 2.0, t1 = 3.0, theta_stops = 17.0, theta_flows = 19.0;
+  auto run = [&](double theta_deg, const std::string& tag) {
+    const double theta = theta_deg * std::numbers::pi / 180;
+    char gravity[96];
+    std::snprintf(gravity, sizeof gravity, "gravity=[%.10f,%.10f]", g * std::sin(theta), -g * std::cos(theta));
+    const std::string dir = run_example("chute-2d",
+                                        {"grains[0].count=300", "grains[0].max=[0.08,0.03]", gravity, "time.end=3",
+                                         "output.interval=0.05", "output.checkpoint_interval=0",
+                                         "contact.rest_tolerance=0.01"},
+                                        tag);
+    const auto m = io::read_monitor_csv(dir + "/monitors.csv");
+    const auto t = m.column("time"), ke = m.column("kinetic_energy");
+    double ke_min = INFINITY, ke_max = 0;
+    for (std::size_t k = 0; k < t.size(); ++k)
+      if (t[k] > t0 && t[k] <= t1) ke_min = std::min(ke_min, ke[k]), ke_max = std::max(ke_max, ke[k]);
+    const auto [mean_dx, grains] = mean_x_displacement(read_frames(dir), t0, t1, L);
+    EXPECT_EQ(grains, 300u) << tag;
+    return std::array<double, 3>{mean_dx, ke_min, ke_max};
+  };
+  const auto below = run(theta_stops, "arrest-below"), above = run(theta_flows, "arrest-above");
+  std::printf("[chute-2d arrest, rest_tolerance 0.01] over [2, 3] s: %g deg mean dx %.3e m, KE max %.2e J/m; "
+              "%g deg mean dx %.3e m, KE min %.2e J/m\n",
+              theta_stops, below[0], below[2], theta_flows, above[0], above[1]);
+  EXPECT_LT(std::abs(below[0]), 1e-6) << theta_stops << " degrees: the layer is not stopped";
+  EXPECT_LT(below[2], 1e-8) << theta_stops << " degrees: the layer is not at rest";
+  EXPECT_GT(above[0], 0.02) << theta_flows << " degrees: the layer does not flow";
+  EXPECT_GT(above[1], 3e-3) << theta_flows << " degrees: the layer does not flow";
 }
 
 // porous-piston-2d: a row of 19 glass beads (d = 1 mm, 2500 kg/m^3) glued into one fixed set free along y
