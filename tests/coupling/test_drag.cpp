@@ -2,7 +2,9 @@
 // form, names and validity. Tolerances and their sources are given in each test.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include "grainflow/core/error.hpp"
@@ -195,4 +197,61 @@ TEST(Drag, ValidityIsReportedOutsideTheRange) {
     return s;
   });
   EXPECT_GT(sum, 0.0);
+}
+
+// The slip exponent k = d ln beta / d ln w (drag.hpp, slip_exponent; used by the Newton drag linearisation,
+// coupled_stepper.hpp): a central difference in ln w, checked against the closed forms
+//  - Schiller-Naumann: k = 0.15 * 0.687 Re^0.687 / (1 + 0.15 Re^0.687) (Re < 1000), 1 above;
+//  - Ergun: k = 1.75 rho w d^2 / (150 (1 - eps) mu d / eps + 1.75 rho w d^2);
+//  - Di Felice: k = 0.63 sqrt(Re) / (0.63 sqrt(Re) + 4.8) + 0.65 l exp(-l^2/2) ln(eps) / ln 10, l = 1.5 - log10 Re
+//    (the Dallavalle factor's and the exponent chi(Re)'s parts);
+// to 1e-7 (the difference's error ~ delta^2 = 1e-8 times the laws' third log-derivatives, O(1)); the other
+// laws against a Richardson extrapolation of wider differences (steps 1e-2 and 2e-2: error ~1e-8), 1e-6.
+// Limits: 0 at w = 0 (Stokes: beta independent of w), and Ergun's k -> 1 at large Re (quadratic drag).
+TEST(Drag, SlipExponentMatchesTheClosedForms) {
+  const double ln10 = std::log(10.0);
+  double worst = 0.0;
+  for (const double eps : {0.4, 0.6, 0.75, 0.9, 1.0}) {
+    for (const double re : {0.05, 0.5, 3.0, 30.0, 66.0, 300.0, 900.0}) {
+      {
+        const double w = re * mu / (rho * d);  // SN's Re has no eps
+        const double p = 0.15 * std::pow(re, 0.687);
+        const double k = drag_slip_exponent(DragLaw::schiller_naumann, d, eps, w, rho, mu);
+        EXPECT_NEAR(k, 0.687 * p / (1.0 + p), 1e-7) << re;
+        worst = std::max(worst, std::abs(k - 0.687 * p / (1.0 + p)));
+      }
+      if (eps <= 0.8) {
+        const double w = slip_for(DragLaw::ergun, re, eps);
+        const double a = 150.0 * (1.0 - eps) * mu * d / eps, b = 1.75 * rho * w * d * d;
+        const double k = drag_slip_exponent(DragLaw::ergun, d, eps, w, rho, mu);
+        EXPECT_NEAR(k, b / (a + b), 1e-7) << re << " " << eps;
+        worst = std::max(worst, std::abs(k - b / (a + b)));
+      }
+      {
+        const double w = slip_for(DragLaw::di_felice, re, eps);
+        const double l = 1.5 - std::log10(re), s = 0.63 * std::sqrt(re);
+        const double expected = s / (s + 4.8) + 0.65 * l * std::exp(-0.5 * l * l) * std::log(eps) / ln10;
+        const double k = drag_slip_exponent(DragLaw::di_felice, d, eps, w, rho, mu);
+        EXPECT_NEAR(k, expected, 1e-7) << re << " " << eps;
+        worst = std::max(worst, std::abs(k - expected));
+      }
+      for (const DragLaw law : {DragLaw::wen_yu, DragLaw::gidaspow, DragLaw::beetstra, DragLaw::rong}) {
+        const double w = slip_for(law, re, eps);
+        auto difference = [&](double step) {
+          return std::log(exchange_coefficient(law, d, eps, w * std::exp(step), rho, mu) /
+                          exchange_coefficient(law, d, eps, w * std::exp(-step), rho, mu)) /
+                 (2.0 * step);
+        };
+        const double richardson = (4.0 * difference(1e-2) - difference(2e-2)) / 3.0;
+        EXPECT_NEAR(drag_slip_exponent(law, d, eps, w, rho, mu), richardson, 1e-6)
+            << drag_law_name(law) << " Re " << re << " eps " << eps;
+      }
+    }
+  }
+  for (const DragLaw law : all_drag_laws) {
+    EXPECT_EQ(drag_slip_exponent(law, d, 0.7, 0.0, rho, mu), 0.0) << drag_law_name(law);
+    EXPECT_LT(std::abs(drag_slip_exponent(law, d, 0.7, 1e-9, rho, mu)), 1e-3) << drag_law_name(law);
+  }
+  EXPECT_NEAR(drag_slip_exponent(DragLaw::ergun, d, 0.5, slip_for(DragLaw::ergun, 1e6, 0.5), rho, mu), 1.0, 1e-3);
+  std::printf("[slip exponent] largest deviation from the closed forms %.1e\n", worst);
 }

@@ -322,8 +322,9 @@ struct PeriodicBalance {
 };
 
 template <int dim>
-PeriodicBalance periodic_balance(bool exact, PorosityMethod porosity = PorosityMethod::centroid) {
-  const double box = 4.0, rho_f = 1.0, rho_p = 2.0, mu = 1.0, dt = 0.05, d = 0.1;
+PeriodicBalance periodic_balance(bool exact, PorosityMethod porosity = PorosityMethod::centroid,
+                                 DragLinearisation linearisation = DragLinearisation::picard, double mu = 1.0) {
+  const double box = 4.0, rho_f = 1.0, rho_p = 2.0, dt = 0.05, d = 0.1;
   std::array<int, dim> cells;
   cells.fill(8);
   const auto m = mesh::structured_box<dim>(Vec<dim>::Zero(), Vec<dim>::Constant(box), cells);
@@ -357,6 +358,7 @@ PeriodicBalance periodic_balance(bool exact, PorosityMethod porosity = PorosityM
   cp.drag = DragLaw::schiller_naumann;
   cp.porosity = porosity;
   cp.exact_momentum = exact;
+  cp.drag_linearisation = linearisation;
   CoupledStepper<dim> stepper(grains, fluid, m, cp);
 
   double initial = 0.0;
@@ -443,6 +445,32 @@ TEST(Momentum, FluidPlusGrainsConserveMomentumPerStepWithStiffDragAndSubSteps3D)
       "[momentum periodic 3D, fluid + grains] beta dt / m = %.1f; per-step imbalance / initial momentum: exact %.2e, "
       "default %.2e; pressure part %.2e (exact), %.2e (default)\n",
       exact.max_factor, exact.worst, lagged.worst, exact.largest_pressure, lagged.largest_pressure);
+}
+
+// The same balance with the Newton drag linearisation (coupled_stepper.hpp, "Drag linearisation": beta (1 + k)
+// implicit on both sides, E = -beta k (u^n - v^n) handed to the fluid through the drag velocity) at mu = 0.01, where
+// the thrown grains' Re ~ 10 gives k ~ 0.3 (asserted > 0.1 at the first grain's start: the explicit part is not
+// negligible), 2D and 3D, PCM and OCM: fluid + grains conserve momentum per step to 1e-10 of the initial momentum
+// (round-off, as above), and without exact_momentum the balance still detects the backward-Euler impulse (> 10%
+// in the first step). Measured 1.0-2.4e-13; handing E to the grain but not to the fluid (its drag velocity without
+// -E / beta): 7.4e-2 (2D) and 7.7e-2 (3D), fails.
+TEST(Momentum, FluidPlusGrainsConserveMomentumPerStepWithNewtonDrag) {
+  const double k = drag_slip_exponent(DragLaw::schiller_naumann, 0.1, 1.0, std::sqrt(1.0 + 0.16 + 0.09), 1.0, 0.01);
+  EXPECT_GT(k, 0.1);
+  for (const PorosityMethod porosity : {PorosityMethod::centroid, PorosityMethod::overlap}) {
+    const PeriodicBalance exact = periodic_balance<2>(true, porosity, DragLinearisation::newton, 0.01);
+    EXPECT_LT(exact.worst, 1e-10);
+    EXPECT_LT(exact.largest_pressure, 1e-10);
+    std::printf("[momentum periodic, newton, %s] k = %.3f, beta dt / m = %.2f, per-step imbalance / initial momentum "
+                "%.2e\n",
+                porosity == PorosityMethod::overlap ? "ocm" : "pcm", k, exact.max_factor, exact.worst);
+  }
+  const PeriodicBalance lagged = periodic_balance<2>(false, PorosityMethod::centroid, DragLinearisation::newton, 0.01);
+  EXPECT_GT(lagged.first_step, 0.1);
+  const PeriodicBalance exact3 = periodic_balance<3>(true, PorosityMethod::centroid, DragLinearisation::newton, 0.01);
+  EXPECT_LT(exact3.worst, 1e-10);
+  std::printf("[momentum periodic, newton] default %.2e (first step %.2e), 3D exact %.2e\n", lagged.worst,
+              lagged.first_step, exact3.worst);
 }
 
 // The exact exchange is written for the staggered scheme: with the predictor-corrector the stepper

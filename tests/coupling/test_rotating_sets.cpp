@@ -560,13 +560,13 @@ struct LightFlap {
   mesh::Mesh<2> m;
   fluid::Solver<2> fluid;
   grains::GrainSystem<2> grains;
-  LightFlap(double height, int rows)
+  LightFlap(double height, int rows, double rho_s = 50.0)
       : m(mesh::structured_box<2>(Vec<2>::Zero(), Vec<2>(0.02, height), {5, rows})), fluid(m, flap_water()) {
     close_box(fluid);
     hydrostatic(fluid, m, height);
     grains.gravity = Vec<2>(0.0, -g);
     for (int i = 0; i < 14; ++i)
-      grains.set_fixed_group(grains.add_grain(Vec<2>(0.003 + 1.01e-3 * i, 0.045), 5e-4, 50.0, 0), 0);
+      grains.set_fixed_group(grains.add_grain(Vec<2>(0.003 + 1.01e-3 * i, 0.045), 5e-4, rho_s, 0), 0);
     Motion motion;
     motion.free_rotation = true;
     motion.has_pivot = true;
@@ -667,6 +667,103 @@ TEST(RotatingSetInAFluid, LightHingedFlapsWobbleIsPcmsKinkAtElementFaces) {
   }
   EXPECT_LT(wobble[1], 5e-3);
   EXPECT_GT(wobble[0], 1e-2);
+}
+
+// (iv e) The ring of (iv d) is the drag's Picard lag, and the Newton linearisation removes it
+// (CoupledParameters::drag_linearisation; coupled_stepper.hpp, "Drag linearisation"; docs/coupling.md, "The drag's
+// slip dependence: Picard or Newton"). The flap of (iv d) in the same 8 cm box, with OCM (its shares vary
+// smoothly across element faces: no kicks, the ring alone is left, session 20's table) at rho_s = 20 kg/m^3
+// (rho_s / rho_f = 0.02; the set's b = dt sum beta r^2 / I is 3-15, session 20), 150 steps from rest. Picard maps the
+// slip to the balance of beta(s^n), a fixed-point map of gain -k b / (1 + b) (k = d ln beta / d ln s ~ 0.5 for Di
+// Felice at these Re ~ 30-100), and w rings after the first steps (session 20: 1.3 %, the factor -0.65 per
+// step); Newton takes beta (1 + k) implicit, whose map has the gain 1 / (1 + (1 + k) b) > 0. Metric: (iv d)'s
+// largest alternation |w_(n+1) - 2 w_n + w_(n-1)| / (4 |w_n|) after step 10, and the number of sign changes of
+// the second difference over steps 10-60 where it exceeds 1e-3 |w| (a ring changes it every step). Asserted
+// (bounds from the measured values): Picard's alternation above 0.8 % (the ring this test must see), Newton's
+// below 0.3 %, the same premise as (iv d) (the flap clear of the top) and the angles at 0.3 s within 2 %. Measured:
+// Picard 1.32 % (ring factor -0.73, 6 sign changes), Newton 0.13 % (+0.86: no ring, 0), angles 1.5380 and 1.5400 rad;
+// also printed (docs/coupling.md): at 4 ms 2.86 % against 0.20 %, at 1 ms 0.05 % and 0.04 %; PCM (its kicks stay) at
+// rho_s 20 2.26 % against 1.28 %, at 50 1.44 % against 0.94 %.
+namespace {
+
+struct FlapRing {
+  double alternation = 0.0, factor = 0.0, w_end = 0.0, angle_end = 0.0, highest = 0.0;
+  int sign_changes = 0;
+  std::vector<double> w;
+};
+
+FlapRing light_flap_ring(bool newton, bool ocm, double rho_s, double dt = 0.002, int steps = 150) {
+  LightFlap flap(0.08, 20, rho_s);
+  CoupledParameters cp;
+  cp.drag = DragLaw::di_felice;
+  cp.porosity = ocm ? PorosityMethod::overlap : PorosityMethod::centroid;
+  cp.drag_linearisation = newton ? DragLinearisation::newton : DragLinearisation::picard;
+  CoupledStepper<2> stepper(flap.grains, flap.fluid, flap.m, cp);
+  FlapRing r;
+  for (int s = 0; s < steps; ++s) {
+    stepper.step(dt);
+    r.w.push_back(flap.grains.fixed_set_angular_velocity(0));
+    for (int q = 0; q < 14; ++q) r.highest = std::max(r.highest, flap.grains.particle_position(q).y() + 5e-4);
+  }
+  const auto& w = r.w;
+  double largest = 0.0;
+  for (double x : w) largest = std::max(largest, std::abs(x));
+  const auto first = std::max<std::size_t>(10, static_cast<std::size_t>(0.02 / dt + 0.5));  // as (iv d) at 2 ms
+  std::vector<double> second;
+  for (std::size_t k = first; k + 1 < w.size(); ++k) {
+    second.push_back(w[k + 1] - 2 * w[k] + w[k - 1]);
+    if (std::abs(w[k]) > 0.05 * largest)
+      r.alternation = std::max(r.alternation, std::abs(second.back()) / (4 * std::abs(w[k])));
+  }
+  double big = 0.0;
+  for (double x : second) big = std::max(big, std::abs(x));
+  double sum = 0.0;
+  int n = 0;
+  for (std::size_t k = 0; k + 1 < second.size(); ++k) {
+    if (std::abs(second[k]) > 0.3 * big) {
+      sum += second[k + 1] / second[k];
+      ++n;
+    }
+    if (k < 50 && std::abs(second[k]) > 1e-3 * std::abs(w[k + first]) &&
+        std::abs(second[k + 1]) > 1e-3 * std::abs(w[k + first + 1]) && second[k] * second[k + 1] < 0.0)
+      ++r.sign_changes;
+  }
+  r.factor = n > 0 ? sum / n : 0.0;
+  r.w_end = w.back();
+  r.angle_end = flap.grains.fixed_set_angle(0);
+  return r;
+}
+
+}  // namespace
+
+TEST(RotatingSetInAFluid, NewtonDragRemovesTheLightFlapsRing) {
+  const FlapRing picard = light_flap_ring(false, true, 20.0), newton = light_flap_ring(true, true, 20.0);
+  for (const auto* r : {&picard, &newton}) {
+    std::printf("[light flap ring, OCM, rho_s 20, %s] alternation %.2f %%, ring factor %.2f, sign changes %d of 50, w "
+                "at 0.3 s %.4f rad/s, top %.1f mm below the box's\n  w:",
+                r == &picard ? "picard" : "newton", 100 * r->alternation, r->factor, r->sign_changes, r->w_end,
+                1e3 * (0.08 - r->highest));
+    for (std::size_t k = 0; k < 24; ++k) std::printf(" %.3f", r->w[k]);
+    std::printf("\n");
+    EXPECT_GT(0.08 - r->highest, 2 * 0.004);  // the premise of (iv d)
+  }
+  EXPECT_GT(picard.alternation, 8e-3);
+  EXPECT_LT(newton.alternation, 3e-3);
+  EXPECT_NEAR(newton.angle_end / picard.angle_end, 1.0, 0.02);
+  std::printf("[light flap ring] angle at 0.3 s: picard %.5f, newton %.5f rad\n", picard.angle_end, newton.angle_end);
+  for (const double rho_s : {20.0, 50.0}) {
+    const FlapRing p = light_flap_ring(false, false, rho_s), n = light_flap_ring(true, false, rho_s);
+    std::printf("[light flap ring, PCM, rho_s %.0f] alternation picard %.2f %% (factor %.2f, %d sign changes), newton "
+                "%.2f %% (factor %.2f, %d)\n",
+                rho_s, 100 * p.alternation, p.factor, p.sign_changes, 100 * n.alternation, n.factor, n.sign_changes);
+  }
+  for (const double dt : {0.001, 0.004}) {
+    const FlapRing p = light_flap_ring(false, true, 20.0, dt, int(0.3 / dt + 0.5)),
+                   n = light_flap_ring(true, true, 20.0, dt, int(0.3 / dt + 0.5));
+    std::printf("[light flap ring, OCM, rho_s 20, dt %g] alternation picard %.2f %% (factor %.2f, %d), newton %.2f %% "
+                "(factor %.2f, %d)\n",
+                dt, 100 * p.alternation, p.factor, p.sign_changes, 100 * n.alternation, n.factor, n.sign_changes);
+  }
 }
 
 namespace {

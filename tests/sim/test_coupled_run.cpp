@@ -686,6 +686,42 @@ tag = "vane"
 // torque about the pivot opposing it (fluid_torque_vane_z > 0 once it moves), and the run restarts bit
 // for bit through the driver mid-rotation (0.04 s -> 0.08 s against the straight run: checkpoint byte for
 // byte, its monitors' columns equal).
+// coupling.drag_linearisation = "newton" (coupled_stepper.hpp, "Drag linearisation"): k is recomputed from the
+// state every step, so the checkpoint holds nothing new and a run cut at 0.04 s restarts bit for bit (the rain of
+// beads, and a light hinged vane of 14 beads at rho_s = 50 kg/m^3, whose set takes the tangent too); the key does
+// act (the straight run's kinetic energy differs from Picard's).
+TEST(CoupledRun, NewtonDragLinearisationRestartsExactly) {
+  expect_exact_restart({"coupling.drag_linearisation=newton"}, "newton");
+  const std::string text = std::string(rain_2d) + R"(drag_linearisation = "newton"
+[[materials]]
+name = "light"
+density = 50.0
+[[grains]]
+generator = "lattice"
+min = [0.004, 0.012]
+max = [0.018, 0.0131]
+radius = 5e-4
+material = "light"
+fixed = true
+free_rotation = true
+pivot = [0.0035, 0.0125]
+tag = "vane"
+)";
+  const auto [ma, mb] = straight_and_restarted_to_008(write_case("newton-vane", text), "newton-vane");
+  ASSERT_EQ(ma.rows.size(), 41u);
+  for (const std::string c : {"angle_vane", "angular_velocity_vane", "fluid_torque_vane_z", "kinetic_energy"}) {
+    EXPECT_EQ(ma.column(c), mb.column(c)) << c;
+  }
+  EXPECT_NE(ma.column("angle_vane").back(), 0.0);  // the vane turns
+  const std::string picard = scratch("newton-vane-picard");
+  sim::run_case(sim::load_case(write_case("newton-vane-picard", text), {"time.end=0.08",
+                                                                         "coupling.drag_linearisation=picard"}),
+                quiet(picard));
+  EXPECT_NE(io::read_monitor_csv(picard + "/monitors.csv").column("kinetic_energy"), ma.column("kinetic_energy"));
+  std::printf("[coupled newton] vane angle at 0.08 s %.6e rad (picard %.6e)\n", ma.column("angle_vane").back(),
+              io::read_monitor_csv(picard + "/monitors.csv").column("angle_vane").back());
+}
+
 TEST(CoupledRun, FreelyRotatingFixedSetInAFluidTurnsAndRestartsExactly) {
   const std::string text = std::string(rain_2d) + R"(
 [[grains]]

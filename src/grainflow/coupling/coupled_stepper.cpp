@@ -139,6 +139,15 @@ CoupledStepper<dim>::CoupledStepper(grains::GrainSystem<dim>& grains, fluid::Sol
       !(parameters_.dense_smoothing_width > 0.0 && std::isfinite(parameters_.dense_smoothing_width)))
     throw Error("the dense-bed smoothing width must be positive", "CoupledParameters::dense_smoothing_width",
                 "give the kernel's width in grain diameters, e.g. 1");
+  // Newton's drag (file comment, "Drag linearisation") is a tangent of the implicit drag of one staggered
+  // step: the predictor-corrector's corrector takes the drag from the start's velocity with the fluid's
+  // from the mid-step one (their E would not cancel), and explicit grain drag has no implicit part.
+  if (parameters_.drag_linearisation == DragLinearisation::newton &&
+      (parameters_.scheme != CouplingScheme::staggered || !parameters_.implicit_grain_drag))
+    throw Error("the Newton drag linearisation is written for the staggered scheme with implicit grain drag",
+                "coupling.drag_linearisation",
+                "use coupling.drag_linearisation = \"picard\" with the predictor-corrector scheme or explicit grain "
+                "drag");
   if (parameters_.porosity == PorosityMethod::overlap) ocm_ = std::make_unique<OverlapTransfer<dim>>(mesh, locator_);
   basis_gradients_.resize(static_cast<std::size_t>(mesh.n_simplices()));
   for (int e = 0; e < mesh.n_simplices(); ++e) {
@@ -593,8 +602,22 @@ void CoupledStepper<dim>::drag_step(CoupledReport& report) {
         beta_free = Law::beta(d, 1.0, slip, rho, mu) * per_volume;
         beta_resolved_[g] = (1.0 - w) * parameters_.resolved_penalty * mu / (h * h) * volume_[g];
       }
-      beta_[g] = sigma * beta_shell + w_law * beta_law + beta_resolved_[g];
-      beta_stiff_[g] = sigma * beta_shell + w_law * beta_law + (1.0 - w) * beta_free;
+      // Newton (file comment, "Drag linearisation"): the law's part w_law beta (u - v) taken as
+      // beta (1 + k) (u^{n+1} - v^{n+1}) - beta k (u^n - v^n), k = d ln beta / d ln |u - v| >= 0 at the
+      // step's start: the implicit coefficient beta (1 + k) on both sides, the rest E explicit (as the
+      // shell law's E, handed to the fluid through the drag velocity). Not for the total-force blend's
+      // grains (off: total_force_blend), whose explicit part holds the law's beta at u^n itself.
+      double newton = 0.0;
+      if (parameters_.drag_linearisation == DragLinearisation::newton && w_law > 0.0 && shell_target_[g] == 0.0)
+        newton = std::max(0.0, slip_exponent<Law>(d, eps, slip, rho, mu));
+      if (newton > 0.0) {
+        beta_[g] = sigma * beta_shell + w_law * beta_law * (1.0 + newton) + beta_resolved_[g];
+        beta_stiff_[g] = sigma * beta_shell + w_law * beta_law * (1.0 + newton) + (1.0 - w) * beta_free;
+        shell_explicit_[g] -= w_law * beta_law * newton * (ug - v_[g]);
+      } else {
+        beta_[g] = sigma * beta_shell + w_law * beta_law + beta_resolved_[g];
+        beta_stiff_[g] = sigma * beta_shell + w_law * beta_law + (1.0 - w) * beta_free;
+      }
       const double sigma_t = shell_target_[g];
       if (sigma_t > 0.0) {
         // The total-force blend (coupled_stepper.hpp, "Shell-sampled drag"), its share mu: the shell

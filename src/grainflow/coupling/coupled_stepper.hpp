@@ -234,6 +234,27 @@
 // needs the fluid solve to contain the grains' response to u^{n+1} (a rank-one block per free grain; for
 // grains held by contacts, the contact solve): not written, hence off by default.
 //
+// Drag linearisation (CoupledParameters::drag_linearisation, default picard; docs/coupling.md "The drag's
+// slip dependence: Picard or Newton"). Picard: beta = beta(s^n), s = |u - v| at the step's start, frozen.
+// A light body at its drag balance (b = beta dt / m >> 1) then maps its slip to about the balance of
+// beta(s^n), a fixed-point map of gain -k b / (1 + b), k = d ln beta / d ln s (slip_exponent, drag.hpp):
+// the slip rings (session 20, the light hinged flap). Newton: the law's part w_law beta (u - v) is taken
+// as beta (1 + k) (u^{n+1} - v^{n+1}) - beta k (u^n - v^n), k = max(0, slip_exponent) at the start's
+// slip: the implicit coefficient beta (1 + k) on BOTH sides where beta was (gamma, the grains' implicit
+// factors, kappa, a set's stiffness, exact_momentum's impulse: all from beta_ / beta_stiff_), and the
+// explicit E = -beta k (u_g^n - v^n) handed to the fluid through the drag velocity as the shell law's E
+// (v - E / beta), so that the exchange stays exact for any u^{n+1}. It is the tangent of F = beta(s) s
+// along the slip and isotropic across it (the exact tangent beta (I + k s s^T / s^2) is a tensor, which
+// the fluid's scalar gamma cannot take): across the slip it is over-implicit by beta k (an O(dt) damping
+// of the slip's turning), and at a steady state (s^{n+1} = s^n) it is the law exactly. k < 0 (Di Felice's
+// and Rong's chi(Re) in dense beds at Re ~ 1, down to -0.014) is clamped to 0: Picard's gain -k b/(1 + b)
+// is then positive (monotone), and beta (1 + k) < beta would weaken the implicit step. Applies to the law
+// part of every grain (free grains, clusters, fixed sets with free axes or free rotation, prescribed
+// bodies: for the fluid the same tangent in u); not to the shell law's part (its beta is Picard-lagged
+// in the shell's slip, its E already explicit), the penalisation (linear in the slip: k = 0) nor the
+// total-force blend (off). Refused with the predictor-corrector and explicit grain drag. A restart needs
+// nothing new (k from the state).
+//
 // Schemes (CoupledParameters::scheme; docs/coupling.md):
 // - staggered (default): (a)-(e) above; backward Euler in the drag, first order, L-stable.
 // - predictor_corrector: (P) the grains are advanced over dt with the fluid force of the start (u^n,
@@ -272,6 +293,10 @@ enum class CouplingScheme { staggered, predictor_corrector };
 // grainflow::Error listing the known ones (where: the case-file location for the message).
 std::string_view coupling_scheme_name(CouplingScheme scheme);
 CouplingScheme coupling_scheme_from_name(std::string_view name, const std::string& where = "coupling scheme");
+
+// How the drag's dependence on the slip enters a step (file comment, "Drag linearisation"): picard
+// (default: beta at the step's start slip, frozen) or newton (its tangent along the slip).
+enum class DragLinearisation { picard, newton };
 
 struct CoupledParameters {
   DragLaw drag = DragLaw::schiller_naumann;
@@ -314,6 +339,10 @@ struct CoupledParameters {
   // h >= 3 d. Verified in 3D only. Refused with exact_momentum.
   bool dense_bed_smoothing = false;
   double dense_smoothing_width = 1.0;  // Gaussian standard deviation of the smoothing kernel / d
+  // Drag linearisation (file comment, "Drag linearisation"; docs/coupling.md): picard (beta(s^n) frozen) or
+  // newton (beta (1 + k) implicit on both sides and -beta k s^n explicit, k = d ln beta / d ln s). Staggered
+  // scheme with implicit grain drag only.
+  DragLinearisation drag_linearisation = DragLinearisation::picard;
 };
 
 struct CoupledReport {

@@ -38,6 +38,10 @@ double drag_reynolds(DragLaw law, double d, double eps, double w, double rho, do
   return visit_drag_law(law, [&](auto l) { return decltype(l)::reynolds(d, eps, w, rho, mu); });
 }
 
+double drag_slip_exponent(DragLaw law, double d, double eps, double w, double rho, double mu) {
+  return visit_drag_law(law, [&](auto l) { return slip_exponent<decltype(l)>(d, eps, w, rho, mu); });
+}
+
 ValidityRange drag_validity(DragLaw law) {
   return visit_drag_law(law, [](auto l) { return decltype(l)::validity; });
 }

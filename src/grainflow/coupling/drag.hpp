@@ -227,6 +227,24 @@ struct Rong {
   }
 };
 
+// The slip exponent k = d ln beta_p / d ln w of a law at (d, eps, w): the drag F = beta(w) w grows as
+// w^(1 + k) along the slip (Stokes: k = 0; a quadratic drag: k = 1). Every law's Reynolds number is
+// proportional to w, so k = d ln beta / d ln Re. A central difference in ln w with the relative step
+// 1e-4 (error ~1e-8 for these smooth laws, tested against the closed forms of Schiller-Naumann and
+// Ergun and the other laws' own difference quotients in tests/coupling/test_drag.cpp); 0 at w = 0 (every
+// law here tends to its Stokes limit there, k -> 0). It can be negative: Di Felice's and Rong's
+// exponent chi(Re) falls with Re below Re = 10^1.5, and in a dense bed (ln eps < 0) that lowers beta
+// (down to k = -0.010 for Di Felice, at eps = 0.4 and Re = 0.85, and -0.014 for Rong, at eps = 0.51 and Re = 0.89).
+// Used by CoupledParameters::drag_linearisation = newton (coupled_stepper.hpp, "Drag linearisation").
+template <class Law>
+double slip_exponent(double d, double eps, double w, double rho, double mu) {
+  if (!(w > 0.0)) return 0.0;
+  constexpr double delta = 1e-4;
+  const double up = Law::beta(d, eps, w * (1.0 + delta), rho, mu);
+  const double down = Law::beta(d, eps, w * (1.0 - delta), rho, mu);
+  return std::log(up / down) / std::log((1.0 + delta) / (1.0 - delta));
+}
+
 enum class DragLaw { schiller_naumann, di_felice, ergun, wen_yu, gidaspow, beetstra, rong };
 inline constexpr DragLaw all_drag_laws[] = {
     DragLaw::schiller_naumann, DragLaw::di_felice, DragLaw::ergun, DragLaw::wen_yu,
@@ -262,6 +280,7 @@ DragLaw drag_law_from_name(std::string_view name, const std::string& where = "dr
 // Convenience forms that switch once per call (use visit_drag_law in per-grain loops).
 double exchange_coefficient(DragLaw law, double d, double eps, double w, double rho, double mu);  // beta_p [kg/s]
 double drag_reynolds(DragLaw law, double d, double eps, double w, double rho, double mu);
+double drag_slip_exponent(DragLaw law, double d, double eps, double w, double rho, double mu);  // k, above
 ValidityRange drag_validity(DragLaw law);
 
 }  // namespace grainflow::coupling

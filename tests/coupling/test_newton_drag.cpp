@@ -1,0 +1,218 @@
+// The drag's slip dependence in a step, Picard against Newton (CoupledParameters::drag_linearisation;
+// coupled_stepper.hpp, "Drag linearisation"; docs/coupling.md, "The drag's slip dependence: Picard or Newton").
+// A lone grain in a closed box of liquid at rest (2D, walls, hydrostatic start, Stokes fluid: the fluid's
+// convection is left out so that the grain's Re is the law's alone), Schiller-Naumann's law, OCM shares (smooth
+// across element faces: the PCM kinks' kicks, docs/coupling.md "The ±5 % wobble", are not what is measured here).
+// The analytic terminal velocity is the root of the law's force balance at eps -> 1 (model A, as test_settling.cpp):
+//   |rho_p - rho_f| g V = beta_p(U_t) U_t,  beta_p = 3 pi mu d (1 + 0.15 Re^0.687),  Re = rho_f U_t d / mu,
+// the disk taking the sphere's law per unit volume (its U_t is the sphere's). The slip checked is v - u(x_g), the
+// velocity the law sees (the 2D self-induced velocity does not vanish: test_settling.cpp). Tolerance 1% (issue 4,
+// as the terminal-velocity tests).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <vector>
+
+#include "grainflow/core/error.hpp"
+#include "grainflow/coupling/coupled_stepper.hpp"
+#include "grainflow/mesh/mesh.hpp"
+
+#include "closed_cell.hpp"
+
+using namespace grainflow;
+using namespace grainflow::coupling;
+
+namespace {
+
+struct Grain {
+  double d = 0.1, rho_p = 0.1, rho_f = 1.0, mu = 0.01, g = 500.0;
+  double box = 4.0;
+  int cells = 8;  // h = 5 d
+  double y0 = 1.0;  // start height (a light grain rises, a heavy one sinks)
+  double dt = 0.01;
+  int steps = 40;
+  DragLinearisation linearisation = DragLinearisation::picard;
+};
+
+// Root of |rho_p - rho_f| g V = beta(U) U (sphere of diameter d, Schiller-Naumann): Newton on ln U.
+double terminal_velocity(const Grain& c) {
+  const double weight = std::abs(c.rho_p - c.rho_f) * c.g * std::numbers::pi * c.d * c.d * c.d / 6.0;
+  double u = weight / (3.0 * std::numbers::pi * c.mu * c.d);
+  for (int it = 0; it < 100; ++it) {
+    const double f = SchillerNaumann::beta(c.d, 1.0, u, c.rho_f, c.mu) * u;
+    const double k = slip_exponent<SchillerNaumann>(c.d, 1.0, u, c.rho_f, c.mu);
+    u *= std::exp(std::log(weight / f) / (1.0 + k));
+  }
+  return u;
+}
+
+struct Path {
+  double ut = 0.0, k = 0.0, b = 0.0;
+  std::vector<double> slip, v, y;  // per step: the slip along gravity's axis (v - u(x_g)), v, the height
+};
+
+Path run(const Grain& c) {
+  const auto m = mesh::structured_box<2>(Vec<2>::Zero(), Vec<2>::Constant(c.box), {c.cells, c.cells});
+  fluid::Parameters<2> fp = test::liquid<2>(c.rho_f, c.mu, c.g);
+  fp.stokes = true;
+  fluid::Solver<2> fluid(m, fp);
+  test::close_at_rest(fluid, m, c.box);
+  grains::GrainSystem<2> grains;
+  grains.gravity = Vec<2>(0.0, -c.g);
+  const double h = c.box / c.cells;
+  grains.add_grain(Vec<2>(0.5 * c.box + 0.13 * h, c.y0 + 0.31 * h), 0.5 * c.d, c.rho_p, 0);
+  CoupledParameters cp;
+  cp.drag = DragLaw::schiller_naumann;
+  cp.porosity = PorosityMethod::overlap;
+  cp.drag_linearisation = c.linearisation;
+  CoupledStepper<2> stepper(grains, fluid, m, cp);
+  Path p;
+  p.ut = terminal_velocity(c);
+  p.k = slip_exponent<SchillerNaumann>(c.d, 1.0, p.ut, c.rho_f, c.mu);
+  for (int s = 0; s < c.steps; ++s) {
+    const auto r = stepper.step(c.dt);
+    EXPECT_EQ(r.n_outside_mesh, 0);
+    p.b = std::max(p.b, r.max_implicit_factor);
+    const double v = grains.bodies.v[0].y();
+    p.v.push_back(v);
+    p.slip.push_back(v - stepper.fluid_velocity_at_grains()[0].y());
+    p.y.push_back(grains.bodies.x[0].y());
+  }
+  return p;
+}
+
+// Sign changes of the slip's step-to-step change, (|slip_(n+1)| - |slip_n|) / U_t, over the steps where it exceeds
+// `floor` (the approach's own steps; below, the grain's drift through the mesh and the fluid's slow acceleration).
+int sign_changes(const Path& p, double floor) {
+  int n = 0;
+  double last = 0.0;
+  for (std::size_t k = 0; k + 1 < p.slip.size(); ++k) {
+    const double change = (std::abs(p.slip[k + 1]) - std::abs(p.slip[k])) / p.ut;
+    if (std::abs(change) <= floor) continue;
+    if (last != 0.0 && change * last < 0.0) ++n;
+    last = change;
+  }
+  return n;
+}
+
+void print(const char* what, const Path& p) {
+  std::printf("[%s] U_t = %.5g, k(U_t) = %.3f, max b = %.2f, slip / U_t - 1:", what, p.ut, p.k, p.b);
+  for (std::size_t k = 0; k < std::min<std::size_t>(p.slip.size(), 14); ++k)
+    std::printf(" %+.2e", std::abs(p.slip[k]) / p.ut - 1.0);
+  std::printf(" ... %+.2e; travel %.3f m\n", std::abs(p.slip.back()) / p.ut - 1.0, p.y.back() - p.y.front());
+}
+
+}  // namespace
+
+// A light grain (rho_p / rho_f = 0.1, d = h/20: its own solid fraction at its nodes, 0.2 %, keeps the fluid's
+// acceleration by its drag small) rising from rest to its terminal velocity at Re = 66, where Schiller-Naumann's
+// k = d ln beta / d ln s = 0.50, with b = beta dt / m = 10.5 at U_t (dt = 2 ms, m / beta = 1.9e-4 s), 30 steps.
+// Linearised about U_t, Picard's step maps the slip error e to e (1 - k b) / (1 + b) = -0.37 e (coupled_stepper.hpp,
+// "Drag linearisation"), so e alternates in sign while it decays; Newton's to e / (1 + (1 + k) b) = 0.06 e. The
+// first step, from rest where k = 0, is the Stokes balance for both (an overshoot to 2.7 U_t). Asserted: the slip's
+// step-to-step change, while it exceeds 0.01 U_t, changes sign at least 3 times with Picard (the ring this test
+// must see) and never with Newton; both end with the slip the law's U_t within 1%; the premises k(U_t) in [0.45,
+// 0.55] and b > 3. Measured: Picard +1.72, -0.31, +0.14, -0.050, +0.018, -0.0077 (factor -0.36 to -0.46 from the
+// third step), Newton +1.72, +0.41, +0.054, +0.0029, -0.0007 of U_t; the ends -1.4e-4 and -2.1e-4.
+TEST(NewtonDrag, LightGrainRisesToTheLawsTerminalVelocityWithoutRinging) {
+  Grain c;
+  c.d = 0.0125;
+  c.mu = 0.00125;
+  c.g = 3876.0;
+  c.cells = 16;  // h = 20 d
+  c.y0 = 1.5;
+  c.dt = 0.002;
+  c.steps = 30;
+  const Path picard = run(c);
+  c.linearisation = DragLinearisation::newton;
+  const Path newton = run(c);
+  print("light grain, picard", picard);
+  print("light grain, newton", newton);
+  EXPECT_GT(picard.k, 0.45);
+  EXPECT_LT(picard.k, 0.55);
+  EXPECT_GT(picard.b, 3.0);
+  EXPECT_GE(sign_changes(picard, 1e-2), 3);
+  EXPECT_EQ(sign_changes(newton, 1e-2), 0);
+  EXPECT_NEAR(std::abs(picard.slip.back()) / picard.ut, 1.0, 0.01);
+  EXPECT_NEAR(std::abs(newton.slip.back()) / newton.ut, 1.0, 0.01);
+  EXPECT_GT(picard.slip.back(), 0.0);  // it rises
+}
+
+// Heavy grains (rho_p / rho_f = 2, d = h/10) settling from rest, at Re = 1.5 (k = 0.11 at U_t, b = 0.43) and Re =
+// 53 (k = 0.48, b = 0.12), dt = 0.05, 60 steps (their approach takes several steps: the time discretisation
+// matters). Both are first order (backward Euler): the reference path is the Richardson extrapolation 2 v_(dt/4) -
+// v_(dt/2) of Picard's runs (error O(dt^2)), compared at the same times; e_P, e_N = max_n |v_n - v_ref| / U_t of
+// Picard and Newton at dt. Measured: e_P = 5.3e-2, e_N = 5.9e-2 (1.10 e_P) at Re 1.5; e_P = 6.8e-3, e_N = 1.7e-2
+// (2.47 e_P) at Re 53; Newton's ratio e_N(dt) / e_N(dt/2) 1.85 and 1.89; the end values within 5e-4. So Newton's
+// error is of Picard's order but larger where k is: its tangent makes the step the fully implicit Euler's (beta at
+// s^{n+1}), which lags more than Picard's (beta(s^n) < beta(s^{n+1}) while the grain accelerates: that lag partly
+// cancels backward Euler's own). Asserted: e_N < 3 e_P, Newton first order (the ratio in [1.6, 2.5]), the end values
+// within 1e-3 of each other and Newton's slip the law's U_t within 1%.
+TEST(NewtonDrag, HeavyGrainErrorStaysOfPicardsOrder) {
+  for (const double mu : {0.002, 0.0002}) {
+    Grain c;
+    c.d = 0.05;
+    c.rho_p = 2.0;
+    c.mu = mu;
+    c.g = 1.0;
+    c.y0 = 3.0;
+    c.dt = 0.05;
+    c.steps = 60;
+    auto refined = [&](DragLinearisation l, int factor) {
+      Grain r = c;
+      r.linearisation = l;
+      r.dt = c.dt / factor;
+      r.steps = c.steps * factor;
+      return run(r);
+    };
+    const Path picard = refined(DragLinearisation::picard, 1), picard2 = refined(DragLinearisation::picard, 2),
+               picard4 = refined(DragLinearisation::picard, 4), newton = refined(DragLinearisation::newton, 1),
+               newton2 = refined(DragLinearisation::newton, 2);
+    double e_p = 0.0, e_n = 0.0, e_n2 = 0.0;
+    for (std::size_t n = 0; n < picard.v.size(); ++n) {
+      const double ref = 2.0 * picard4.v[4 * n + 3] - picard2.v[2 * n + 1];
+      e_p = std::max(e_p, std::abs(picard.v[n] - ref) / picard.ut);
+      e_n = std::max(e_n, std::abs(newton.v[n] - ref) / picard.ut);
+      e_n2 = std::max(e_n2, std::abs(newton2.v[2 * n + 1] - ref) / picard.ut);
+    }
+    print("heavy grain, picard", picard);
+    print("heavy grain, newton", newton);
+    std::printf("[heavy grain, mu %g] Re(U_t) = %.3g, k(U_t) = %.3f, b = %.2f: e_P = %.2e, e_N = %.2e (e_N / e_P = "
+                "%.2f), e_N at dt/2 %.2e (ratio %.2f), v_newton / v_picard at the end - 1 = %.1e\n",
+                mu, c.rho_f * picard.ut * c.d / mu, picard.k, picard.b, e_p, e_n, e_n / e_p, e_n2, e_n / e_n2,
+                newton.v.back() / picard.v.back() - 1.0);
+    EXPECT_GT(picard.k, 0.1);
+    EXPECT_LT(e_n, 3.0 * e_p) << mu;
+    EXPECT_GT(e_n / e_n2, 1.6) << mu;
+    EXPECT_LT(e_n / e_n2, 2.5) << mu;
+    EXPECT_NEAR(newton.v.back() / picard.v.back(), 1.0, 1e-3) << mu;
+    EXPECT_NEAR(std::abs(newton.slip.back()) / newton.ut, 1.0, 0.01) << mu;
+  }
+}
+
+// Newton is written for the staggered scheme's implicit drag (coupled_stepper.hpp): the predictor-corrector and
+// explicit grain drag are refused with an error naming the case key.
+TEST(NewtonDrag, RefusesThePredictorCorrectorAndExplicitDrag) {
+  const auto m = mesh::structured_box<2>(Vec<2>::Zero(), Vec<2>::Constant(1.0), {2, 2});
+  fluid::Solver<2> fluid(m, test::liquid<2>(1.0, 1.0, 1.0));
+  grains::GrainSystem<2> grains;
+  for (const bool corrector : {true, false}) {
+    CoupledParameters cp;
+    cp.drag_linearisation = DragLinearisation::newton;
+    if (corrector)
+      cp.scheme = CouplingScheme::predictor_corrector;
+    else
+      cp.implicit_grain_drag = false;
+    try {
+      CoupledStepper<2> stepper(grains, fluid, m, cp);
+      ADD_FAILURE() << "accepted newton with " << (corrector ? "the predictor-corrector" : "explicit drag");
+    } catch (const Error& e) {
+      EXPECT_NE(e.where().find("coupling.drag_linearisation"), std::string::npos) << e.what();
+    }
+  }
+  CoupledParameters cp;
+  cp.drag_linearisation = DragLinearisation::newton;
+  EXPECT_NO_THROW(CoupledStepper<2>(grains, fluid, m, cp));
+}
