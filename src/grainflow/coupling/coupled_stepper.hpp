@@ -12,9 +12,9 @@
 //      (eps - eps_old)/dt inside the solver; the stepper sets phi v either way).
 //  (b) per grain g: u^n and eps interpolated at its centre with the P1 weights of the element holding
 //      it (PointLocator, hinted by the last element), w = |u - v|, beta_g = law.beta(d, eps, w, rho, mu)
-//      [kg/s] (frozen over the step: Picard-lagged in w). In 2D a grain is a disk of unit depth and the
-//      law (written for a sphere of the same diameter) is applied per unit grain VOLUME: beta_g =
-//      beta_p (pi d^2/4) / (pi d^3/6) = 1.5 beta_p / d [kg/(s m)], so that the mixture-level closures
+//      [kg/s] (frozen over the step: Picard-lagged in w; "Drag linearisation" below for newton). In 2D a grain
+//      is a disk of unit depth and the law (written for a sphere of the same diameter) is applied per unit grain
+//      VOLUME: beta_g = beta_p (pi d^2/4) / (pi d^3/6) = 1.5 beta_p / d [kg/(s m)], so that the mixture-level closures
 //      (Ergun's pressure drop, hindered settling, a fluidised bed's weight) hold in 2D with area
 //      fractions, and a lone disk settles at the sphere's terminal velocity. (The sphere's beta_p
 //      applied to a disk would make the 2D drag per unit volume 2d/3 times the 3D one.) The drag enters the fluid
