@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <numbers>
 
 #include "grainflow/core/error.hpp"
@@ -254,4 +255,27 @@ TEST(Drag, SlipExponentMatchesTheClosedForms) {
   }
   EXPECT_NEAR(drag_slip_exponent(DragLaw::ergun, d, 0.5, slip_for(DragLaw::ergun, 1e6, 0.5), rho, mu), 1.0, 1e-3);
   std::printf("[slip exponent] largest deviation from the closed forms %.1e\n", worst);
+}
+
+// The slip exponent at Schiller-Naumann's switch to C_d = 0.44 at Re = 1000 (Wen-Yu's and Gidaspow's dilute side
+// share it; drag.hpp, slip_exponent): beta jumps by +0.38 % there, which a central difference over w (1 +- 1e-4)
+// straddling it turned into k = 20.2-20.5 for |Re / 1000 - 1| < 1e-4 (measured, review RH3 of session 22: the
+// Newton drag's implicit coefficient 21 beta). Asserted: within 1e-4 of the switch k is the law's own one-sided
+// tangent, the closed form 0.687 p / (1 + p), p = 0.15 Re^0.687, below and 1 above, to 1e-3 (a one-sided
+// difference's error ~ delta dk/d ln Re ~ 1e-5); and k is finite (0) where beta is not finite and positive
+// (infinite slip, eps = 0 for Di Felice, Ergun's beta = 0 at eps = 1 and rho = 0).
+TEST(Drag, SlipExponentIsTheOneSidedTangentAtTheSchillerNaumannSwitch) {
+  for (const double rel : {-9e-5, -5e-5, -1e-5, -1e-9, 0.0, 1e-9, 1e-5, 5e-5, 9e-5}) {
+    for (const DragLaw law : {DragLaw::schiller_naumann, DragLaw::wen_yu, DragLaw::gidaspow}) {
+      const double eps = law == DragLaw::schiller_naumann ? 1.0 : 0.9, w = slip_for(law, 1000.0 * (1.0 + rel), eps);
+      const double re = drag_reynolds(law, d, eps, w, rho, mu);  // the law's own, on its side of the switch
+      const double p = 0.15 * std::pow(re, 0.687);
+      const double expected = re < 1000.0 ? 0.687 * p / (1.0 + p) : 1.0;
+      EXPECT_NEAR(drag_slip_exponent(law, d, eps, w, rho, mu), expected, 1e-3) << drag_law_name(law) << " Re " << re;
+    }
+  }
+  const double inf = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(drag_slip_exponent(DragLaw::di_felice, d, 0.5, inf, rho, mu), 0.0);
+  EXPECT_EQ(drag_slip_exponent(DragLaw::di_felice, d, 0.0, 0.1, rho, mu), 0.0);
+  EXPECT_EQ(drag_slip_exponent(DragLaw::ergun, d, 1.0, 0.1, 0.0, mu), 0.0);
 }

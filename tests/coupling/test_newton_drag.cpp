@@ -50,6 +50,9 @@ double terminal_velocity(const Grain& c) {
 
 struct Path {
   double ut = 0.0, k = 0.0, b = 0.0;
+  // Per step, relative: the grain's implicit factor (the report's) against dt beta / m with beta its exchange
+  // coefficient, and its pressure-coupling term against V^2 dt / (m (1 + a)) (test NewtonDrag.GrainStepAnd...).
+  double factor_mismatch = 0.0, kappa_mismatch = 0.0;
   std::vector<double> slip, v, y;  // per step: the slip along gravity's axis (v - u(x_g)), v, the height
 };
 
@@ -75,6 +78,11 @@ Path run(const Grain& c) {
     const auto r = stepper.step(c.dt);
     EXPECT_EQ(r.n_outside_mesh, 0);
     p.b = std::max(p.b, r.max_implicit_factor);
+    const double inverse_mass = grains.bodies.inverse_mass[0], volume = 1.0 / (inverse_mass * c.rho_p);
+    const double a = c.dt * inverse_mass * stepper.exchange_coefficients()[0];
+    p.factor_mismatch = std::max(p.factor_mismatch, std::abs(r.max_implicit_factor / a - 1.0));
+    const double kappa = volume * volume * c.dt * inverse_mass / (1.0 + r.max_implicit_factor);
+    p.kappa_mismatch = std::max(p.kappa_mismatch, std::abs(stepper.grain_pressure_coupling()[0] / kappa - 1.0));
     const double v = grains.bodies.v[0].y();
     p.v.push_back(v);
     p.slip.push_back(v - stepper.fluid_velocity_at_grains()[0].y());
@@ -138,6 +146,32 @@ TEST(NewtonDrag, LightGrainRisesToTheLawsTerminalVelocityWithoutRinging) {
   EXPECT_NEAR(std::abs(picard.slip.back()) / picard.ut, 1.0, 0.01);
   EXPECT_NEAR(std::abs(newton.slip.back()) / newton.ut, 1.0, 0.01);
   EXPECT_GT(picard.slip.back(), 0.0);  // it rises
+}
+
+// With Newton the implicit coefficient is beta (1 + k) wherever beta was (coupled_stepper.hpp, "Drag
+// linearisation"): the grain's implicit step and the pressure coupling's kappa must take the same one as the
+// exchange, or the fluid's kappa grad(dp) answers for a grain that responds otherwise. The light grain of the
+// test above (k = 0.50), 30 steps with Newton: per step the report's implicit factor a equals dt beta / m with
+// beta the grain's exchange coefficient (exchange_coefficients, beta (1 + k)), and its kappa term
+// (grain_pressure_coupling) V^2 dt / (m (1 + a)) (pressure_coupling_step, theta = 1, law weight 1), both to 1e-12
+// (round-off). Measured 0 and 0; with kappa or the grain's factor from the Picard beta (review RH3's
+// mutations, session 22): kappa 0.55, the factor 0.37 (fails), while every other test passed with kappa from the
+// Picard beta (the flap's angle moved 1e-4).
+TEST(NewtonDrag, GrainStepAndPressureCouplingTakeTheSameImplicitCoefficient) {
+  Grain c;
+  c.d = 0.0125;
+  c.mu = 0.00125;
+  c.g = 3876.0;
+  c.cells = 16;
+  c.y0 = 1.5;
+  c.dt = 0.002;
+  c.steps = 30;
+  c.linearisation = DragLinearisation::newton;
+  const Path newton = run(c);
+  std::printf("[light grain, newton] implicit factor mismatch %.1e, kappa mismatch %.1e\n", newton.factor_mismatch,
+              newton.kappa_mismatch);
+  EXPECT_LT(newton.factor_mismatch, 1e-12);
+  EXPECT_LT(newton.kappa_mismatch, 1e-12);
 }
 
 // Heavy grains (rho_p / rho_f = 2, d = h/10) settling from rest, at Re = 1.5 (k = 0.11 at U_t, b = 0.43) and Re =

@@ -686,6 +686,34 @@ tag = "vane"
 // torque about the pivot opposing it (fluid_torque_vane_z > 0 once it moves), and the run restarts bit
 // for bit through the driver mid-rotation (0.04 s -> 0.08 s against the straight run: checkpoint byte for
 // byte, its monitors' columns equal).
+TEST(CoupledRun, FreelyRotatingFixedSetInAFluidTurnsAndRestartsExactly) {
+  const std::string text = std::string(rain_2d) + R"(
+[[grains]]
+generator = "lattice"
+min = [0.004, 0.012]
+max = [0.016, 0.0131]
+radius = 5e-4
+fixed = true
+free_rotation = true
+pivot = [0.0035, 0.0125]
+tag = "vane"
+)";
+  const auto [ma, mb] = straight_and_restarted_to_008(write_case("rotating-fixed-set", text), "rotating-fixed-set");
+  ASSERT_EQ(ma.rows.size(), 41u);
+  ASSERT_EQ(mb.rows.size(), 41u);
+  for (const std::string c : {"angle_vane", "angular_velocity_vane", "fluid_torque_vane_z", "torque_vane_z"}) {
+    EXPECT_EQ(ma.column(c), mb.column(c)) << c;
+  }
+  const auto w = ma.column("angular_velocity_vane"), t = ma.column("fluid_torque_vane_z");
+  for (std::size_t k = 1; k < w.size(); ++k) {
+    EXPECT_LT(w[k], 0.0) << "row " << k;
+    EXPECT_GT(t[k], 0.0) << "row " << k;
+  }
+  std::printf("[coupled rotating set] vane angle at 0.08 s %.4e rad, angular velocity %.4e rad/s, fluid torque "
+              "%.4e N m/m\n",
+              ma.column("angle_vane").back(), w.back(), t.back());
+}
+
 // coupling.drag_linearisation = "newton" (coupled_stepper.hpp, "Drag linearisation"): k is recomputed from the
 // state every step, so the checkpoint holds nothing new and a run cut at 0.04 s restarts bit for bit (the rain of
 // beads, and a light hinged vane of 14 beads at rho_s = 50 kg/m^3, whose set takes the tangent too); the key does
@@ -720,34 +748,6 @@ tag = "vane"
   EXPECT_NE(io::read_monitor_csv(picard + "/monitors.csv").column("kinetic_energy"), ma.column("kinetic_energy"));
   std::printf("[coupled newton] vane angle at 0.08 s %.6e rad (picard %.6e)\n", ma.column("angle_vane").back(),
               io::read_monitor_csv(picard + "/monitors.csv").column("angle_vane").back());
-}
-
-TEST(CoupledRun, FreelyRotatingFixedSetInAFluidTurnsAndRestartsExactly) {
-  const std::string text = std::string(rain_2d) + R"(
-[[grains]]
-generator = "lattice"
-min = [0.004, 0.012]
-max = [0.016, 0.0131]
-radius = 5e-4
-fixed = true
-free_rotation = true
-pivot = [0.0035, 0.0125]
-tag = "vane"
-)";
-  const auto [ma, mb] = straight_and_restarted_to_008(write_case("rotating-fixed-set", text), "rotating-fixed-set");
-  ASSERT_EQ(ma.rows.size(), 41u);
-  ASSERT_EQ(mb.rows.size(), 41u);
-  for (const std::string c : {"angle_vane", "angular_velocity_vane", "fluid_torque_vane_z", "torque_vane_z"}) {
-    EXPECT_EQ(ma.column(c), mb.column(c)) << c;
-  }
-  const auto w = ma.column("angular_velocity_vane"), t = ma.column("fluid_torque_vane_z");
-  for (std::size_t k = 1; k < w.size(); ++k) {
-    EXPECT_LT(w[k], 0.0) << "row " << k;
-    EXPECT_GT(t[k], 0.0) << "row " << k;
-  }
-  std::printf("[coupled rotating set] vane angle at 0.08 s %.4e rad, angular velocity %.4e rad/s, fluid torque "
-              "%.4e N m/m\n",
-              ma.column("angle_vane").back(), w.back(), t.back());
 }
 
 // A fixed set's tag that is also a fluid boundary's name would give two fluid_force_<name>_* columns of

@@ -590,9 +590,10 @@ void CoupledStepper<dim>::drag_step(CoupledReport& report) {
       // lambda w0 and lambda (1 - w0).
       const double w_law = w - shell_blend_[g];
       const double slip = (ug - v_[g]).norm();
-      double beta_law = 0.0, beta_free = 0.0;
+      double beta_law = 0.0, beta_free = 0.0, beta_sphere = 0.0;  // beta_sphere: the law's per sphere
       if (w_law > 0.0) {
-        beta_law = Law::beta(d, eps, slip, rho, mu) * per_volume;
+        beta_sphere = Law::beta(d, eps, slip, rho, mu);
+        beta_law = beta_sphere * per_volume;
         if (!Law::validity.contains(Law::reynolds(d, eps, slip, rho, mu), eps)) {
           if (n_invalid == 0) first_invalid = static_cast<int>(g);
           ++n_invalid;
@@ -609,7 +610,7 @@ void CoupledStepper<dim>::drag_step(CoupledReport& report) {
       // grains (off: total_force_blend), whose explicit part holds the law's beta at u^n itself.
       double newton = 0.0;
       if (parameters_.drag_linearisation == DragLinearisation::newton && w_law > 0.0 && shell_target_[g] == 0.0)
-        newton = std::max(0.0, slip_exponent<Law>(d, eps, slip, rho, mu));
+        newton = std::max(0.0, slip_exponent<Law>(d, eps, slip, rho, mu, beta_sphere));
       if (newton > 0.0) {
         beta_[g] = sigma * beta_shell + w_law * beta_law * (1.0 + newton) + beta_resolved_[g];
         beta_stiff_[g] = sigma * beta_shell + w_law * beta_law * (1.0 + newton) + (1.0 - w) * beta_free;

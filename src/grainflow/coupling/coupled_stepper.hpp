@@ -400,7 +400,8 @@ class CoupledStepper {
   CoupledReport update_porosity();
 
   // Nodal fields of the last step (node-major as the fluid's): porosity (after the clamp), solid
-  // flux, drag coefficient gamma [kg/(m^3 s)], drag velocity v_d (beta-weighted grain velocity).
+  // flux, drag coefficient gamma [kg/(m^3 s)], drag velocity v_d (beta-weighted grain velocity; both from the
+  // implicit beta (1 + k) and v - E / beta with drag_linearisation = newton: "Drag linearisation").
   const std::vector<double>& porosity() const { return eps_; }
   const std::vector<double>& solid_flux() const { return phi_v_; }
   const std::vector<double>& drag_coefficient() const { return gamma_; }
@@ -413,7 +414,7 @@ class CoupledStepper {
   const std::vector<double>& grain_pressure_coupling() const { return kappa_grain_; }
   const std::vector<double>& lumped_nodal_volume() const { return pcm_.nodal_volume(); }
   // Per grain (particle) of the last step: beta [kg/s] (the drag law's and the resolved penalisation's,
-  // file comment), fluid velocity at the grain after the fluid step (its P1 value averaged with the
+  // file comment; with drag_linearisation = newton the law's part is the implicit beta (1 + k)), fluid velocity at the grain after the fluid step (its P1 value averaged with the
   // grain's node shares: at the centre for PCM, over the grain for OCM), fluid force on it (F_p + F_d,
   // not the held one) [N], and fluid torque about its centre [N m] (zero unless resolved).
   const std::vector<double>& exchange_coefficients() const { return beta_; }

@@ -235,14 +235,26 @@ struct Rong {
 // law here tends to its Stokes limit there, k -> 0). It can be negative: Di Felice's and Rong's
 // exponent chi(Re) falls with Re below Re = 10^1.5, and in a dense bed (ln eps < 0) that lowers beta
 // (down to k = -0.010 for Di Felice, at eps = 0.4 and Re = 0.85, and -0.014 for Rong, at eps = 0.51 and Re = 0.89).
+// A law's switch in Re (Schiller-Naumann's C_d = 0.44 from Re = 1000, so Wen-Yu's and Gidaspow's dilute
+// side too: beta jumps by +0.38 % there) inside the difference's stencil would give k ~ 20 (the jump over
+// 2e-4): where the two one-sided differences disagree by more than 0.05 (a smooth law's differ by ~1e-4 dk/d ln w)
+// the one of smaller magnitude is taken, the law's own tangent on the slip's side of the switch (review RH3,
+// session 22). 0 where beta is not finite and positive at the stencil's points (w or beta infinite, eps = 0):
+// no tangent, the Picard coefficient. `centre` is beta at w if the caller has it (else computed).
 // Used by CoupledParameters::drag_linearisation = newton (coupled_stepper.hpp, "Drag linearisation").
 template <class Law>
-double slip_exponent(double d, double eps, double w, double rho, double mu) {
+double slip_exponent(double d, double eps, double w, double rho, double mu, double centre = -1.0) {
   if (!(w > 0.0)) return 0.0;
   constexpr double delta = 1e-4;
   const double up = Law::beta(d, eps, w * (1.0 + delta), rho, mu);
   const double down = Law::beta(d, eps, w * (1.0 - delta), rho, mu);
-  return std::log(up / down) / std::log((1.0 + delta) / (1.0 - delta));
+  if (!(centre >= 0.0)) centre = Law::beta(d, eps, w, rho, mu);
+  const double k = std::log(up / down) / std::log((1.0 + delta) / (1.0 - delta));
+  const double k_up = std::log(up / centre) / std::log(1.0 + delta);
+  const double k_down = -std::log(centre / down) / std::log(1.0 - delta);
+  if (!std::isfinite(k) || !std::isfinite(k_up) || !std::isfinite(k_down)) return 0.0;
+  if (std::abs(k_up - k_down) > 0.05) return std::abs(k_up) < std::abs(k_down) ? k_up : k_down;
+  return k;
 }
 
 enum class DragLaw { schiller_naumann, di_felice, ergun, wen_yu, gidaspow, beetstra, rong };
