@@ -532,7 +532,7 @@ TEST(Momentum, ExactMomentumRefusesExplicitDragSteadyFluidAndBdf2) {
 // grain scaled by 1 + 1e-6 (a deliberate breakage) the first three fail at 2.9e-6, 2.9e-6, 2.6e-6 W.
 namespace {
 struct ShellExchange {
-  bool periodic = false, shell = true, dense = false, exact = false;
+  bool periodic = false, shell = true, dense = false, exact = false, newton = false;
   Vec<3> x0 = Vec<3>(2.065, 2.03, 0.85);
   Vec<3> v0 = Vec<3>(0.3, -0.1, 0.0);
   int steps = 12;
@@ -566,6 +566,7 @@ void check_shell_exchange(const ShellExchange& pr) {
   cp.shell_sampled_drag = pr.shell;
   cp.dense_bed_smoothing = pr.dense;
   cp.exact_momentum = pr.exact;
+  if (pr.newton) cp.drag_linearisation = DragLinearisation::newton;
   CoupledStepper<3> stepper(grains, fluid, m, cp);
   const double weight = (rho_p - rho_f) * g * std::numbers::pi / 6.0 * d * d * d;
   double worst = 0.0, largest = 0.0, low_sigma = 1.0, high_sigma = 0.0;
@@ -583,10 +584,10 @@ void check_shell_exchange(const ShellExchange& pr) {
                             << to_grain.transpose();
   }
   std::printf(
-      "[momentum shell%s%s%s%s] max |to_fluid + to_grain| / W = %.2e, largest drag %.3f W, shell law "
+      "[momentum shell%s%s%s%s%s] max |to_fluid + to_grain| / W = %.2e, largest drag %.3f W, shell law "
       "weight %.4f .. %.4f, x %.3f %.3f %.3f\n",
       pr.shell ? "" : " off", pr.periodic ? ", periodic face" : ", wall", pr.dense ? ", dense rule" : "",
-      pr.exact ? ", exact" : "", worst, largest, low_sigma, high_sigma, grains.bodies.x[0].x(), grains.bodies.x[0].y(),
+      pr.exact ? ", exact" : "", pr.newton ? ", newton" : "", worst, largest, low_sigma, high_sigma, grains.bodies.x[0].x(), grains.bodies.x[0].y(),
       grains.bodies.x[0].z());
   EXPECT_GT(largest, 0.1) << "the grain must have a drag to exchange";
   if (pr.shell && !pr.periodic) {
@@ -617,4 +618,19 @@ TEST(Momentum, FluidReceivesTheReactionOfAShellBlendedGrainAtAWallExactMomentum)
 TEST(Momentum, FluidReceivesTheDragOfAGrainAcrossAPeriodicFace) { check_shell_exchange(across_a_periodic_face(false)); }
 TEST(Momentum, FluidReceivesTheReactionOfAShellGrainAcrossAPeriodicFaceDenseRule) {
   check_shell_exchange(across_a_periodic_face(true));
+}
+// The same identity with the Newton drag (review RH3, session 22; coupled_stepper.hpp, "Drag linearisation"): its
+// E = -beta k (u^n - v^n) of the law's part joins the shell law's E in shell_explicit_ and reaches the fluid
+// through the drag velocity; beta (1 + k) the law's part of gamma. The grain at the wall (the law's part w0 - sigma,
+// the shell law's sigma and the penalisation together) and across the periodic face (law and penalisation), at
+// Re = 2.8 of its start slip (Schiller-Naumann's k = 0.16 there: asserted > 0.1), 1e-10 W. Measured 7.3e-15 and
+// 4.4e-15 W; with E handed to the grain but not to the fluid: 4.8e-2 and 8.9e-2 W (fails).
+TEST(Momentum, FluidReceivesTheReactionOfAShellBlendedGrainAtAWallWithNewtonDrag) {
+  EXPECT_GT(drag_slip_exponent(DragLaw::schiller_naumann, 0.9, 1.0, ShellExchange{}.v0.norm(), 1.0, 0.1), 0.1);
+  ShellExchange s;
+  s.newton = true;
+  check_shell_exchange(s);
+  ShellExchange p = across_a_periodic_face(false);
+  p.newton = true;
+  check_shell_exchange(p);
 }
