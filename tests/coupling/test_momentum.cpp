@@ -587,8 +587,8 @@ void check_shell_exchange(const ShellExchange& pr) {
       "[momentum shell%s%s%s%s%s] max |to_fluid + to_grain| / W = %.2e, largest drag %.3f W, shell law "
       "weight %.4f .. %.4f, x %.3f %.3f %.3f\n",
       pr.shell ? "" : " off", pr.periodic ? ", periodic face" : ", wall", pr.dense ? ", dense rule" : "",
-      pr.exact ? ", exact" : "", pr.newton ? ", newton" : "", worst, largest, low_sigma, high_sigma, grains.bodies.x[0].x(), grains.bodies.x[0].y(),
-      grains.bodies.x[0].z());
+      pr.exact ? ", exact" : "", pr.newton ? ", newton" : "", worst, largest, low_sigma, high_sigma,
+      grains.bodies.x[0].x(), grains.bodies.x[0].y(), grains.bodies.x[0].z());
   EXPECT_GT(largest, 0.1) << "the grain must have a drag to exchange";
   if (pr.shell && !pr.periodic) {
     EXPECT_GT(low_sigma, 0.0) << "the grain must stay in the wall's blend";

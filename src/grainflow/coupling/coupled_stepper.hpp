@@ -414,9 +414,11 @@ class CoupledStepper {
   const std::vector<double>& grain_pressure_coupling() const { return kappa_grain_; }
   const std::vector<double>& lumped_nodal_volume() const { return pcm_.nodal_volume(); }
   // Per grain (particle) of the last step: beta [kg/s] (the drag law's and the resolved penalisation's,
-  // file comment; with drag_linearisation = newton the law's part is the implicit beta (1 + k)), fluid velocity at the grain after the fluid step (its P1 value averaged with the
-  // grain's node shares: at the centre for PCM, over the grain for OCM), fluid force on it (F_p + F_d,
-  // not the held one) [N], and fluid torque about its centre [N m] (zero unless resolved).
+  // file comment; with drag_linearisation = newton the law's part is the implicit beta (1 + k), so that
+  // beta (u - v) is not the drag then: fluid_force - pressure_force is, E included), fluid velocity at the
+  // grain after the fluid step (its P1 value averaged with the grain's node shares: at the centre for PCM,
+  // over the grain for OCM), fluid force on it (F_p + F_d, not the held one) [N], and fluid torque about its
+  // centre [N m] (zero unless resolved).
   const std::vector<double>& exchange_coefficients() const { return beta_; }
   const std::vector<Point>& fluid_velocity_at_grains() const { return u_grain_; }
   const std::vector<Point>& fluid_force() const { return force_; }
