@@ -322,8 +322,9 @@ struct PeriodicBalance {
 };
 
 template <int dim>
-PeriodicBalance periodic_balance(bool exact, PorosityMethod porosity = PorosityMethod::centroid) {
-  const double box = 4.0, rho_f = 1.0, rho_p = 2.0, mu = 1.0, dt = 0.05, d = 0.1;
+PeriodicBalance periodic_balance(bool exact, PorosityMethod porosity = PorosityMethod::centroid,
+                                 DragLinearisation linearisation = DragLinearisation::picard, double mu = 1.0) {
+  const double box = 4.0, rho_f = 1.0, rho_p = 2.0, dt = 0.05, d = 0.1;
   std::array<int, dim> cells;
   cells.fill(8);
   const auto m = mesh::structured_box<dim>(Vec<dim>::Zero(), Vec<dim>::Constant(box), cells);
@@ -357,6 +358,7 @@ PeriodicBalance periodic_balance(bool exact, PorosityMethod porosity = PorosityM
   cp.drag = DragLaw::schiller_naumann;
   cp.porosity = porosity;
   cp.exact_momentum = exact;
+  cp.drag_linearisation = linearisation;
   CoupledStepper<dim> stepper(grains, fluid, m, cp);
 
   double initial = 0.0;
@@ -445,6 +447,32 @@ TEST(Momentum, FluidPlusGrainsConserveMomentumPerStepWithStiffDragAndSubSteps3D)
       exact.max_factor, exact.worst, lagged.worst, exact.largest_pressure, lagged.largest_pressure);
 }
 
+// The same balance with the Newton drag linearisation (coupled_stepper.hpp, "Drag linearisation": beta (1 + k)
+// implicit on both sides, E = -beta k (u^n - v^n) handed to the fluid through the drag velocity) at mu = 0.01, where
+// the thrown grains' Re ~ 10 gives k ~ 0.3 (asserted > 0.1 at the first grain's start: the explicit part is not
+// negligible), 2D and 3D, PCM and OCM: fluid + grains conserve momentum per step to 1e-10 of the initial momentum
+// (round-off, as above), and without exact_momentum the balance still detects the backward-Euler impulse (> 10%
+// in the first step). Measured 1.0-2.4e-13; handing E to the grain but not to the fluid (its drag velocity without
+// -E / beta): 7.4e-2 (2D) and 7.7e-2 (3D), fails.
+TEST(Momentum, FluidPlusGrainsConserveMomentumPerStepWithNewtonDrag) {
+  const double k = drag_slip_exponent(DragLaw::schiller_naumann, 0.1, 1.0, std::sqrt(1.0 + 0.16 + 0.09), 1.0, 0.01);
+  EXPECT_GT(k, 0.1);
+  for (const PorosityMethod porosity : {PorosityMethod::centroid, PorosityMethod::overlap}) {
+    const PeriodicBalance exact = periodic_balance<2>(true, porosity, DragLinearisation::newton, 0.01);
+    EXPECT_LT(exact.worst, 1e-10);
+    EXPECT_LT(exact.largest_pressure, 1e-10);
+    std::printf("[momentum periodic, newton, %s] k = %.3f, beta dt / m = %.2f, per-step imbalance / initial momentum "
+                "%.2e\n",
+                porosity == PorosityMethod::overlap ? "ocm" : "pcm", k, exact.max_factor, exact.worst);
+  }
+  const PeriodicBalance lagged = periodic_balance<2>(false, PorosityMethod::centroid, DragLinearisation::newton, 0.01);
+  EXPECT_GT(lagged.first_step, 0.1);
+  const PeriodicBalance exact3 = periodic_balance<3>(true, PorosityMethod::centroid, DragLinearisation::newton, 0.01);
+  EXPECT_LT(exact3.worst, 1e-10);
+  std::printf("[momentum periodic, newton] default %.2e (first step %.2e), 3D exact %.2e\n", lagged.worst,
+              lagged.first_step, exact3.worst);
+}
+
 // The exact exchange is written for the staggered scheme: with the predictor-corrector the stepper
 // refuses it with an error naming the parameter.
 TEST(Momentum, ExactMomentumRefusesThePredictorCorrector) {
@@ -504,7 +532,7 @@ TEST(Momentum, ExactMomentumRefusesExplicitDragSteadyFluidAndBdf2) {
 // grain scaled by 1 + 1e-6 (a deliberate breakage) the first three fail at 2.9e-6, 2.9e-6, 2.6e-6 W.
 namespace {
 struct ShellExchange {
-  bool periodic = false, shell = true, dense = false, exact = false;
+  bool periodic = false, shell = true, dense = false, exact = false, newton = false;
   Vec<3> x0 = Vec<3>(2.065, 2.03, 0.85);
   Vec<3> v0 = Vec<3>(0.3, -0.1, 0.0);
   int steps = 12;
@@ -538,6 +566,7 @@ void check_shell_exchange(const ShellExchange& pr) {
   cp.shell_sampled_drag = pr.shell;
   cp.dense_bed_smoothing = pr.dense;
   cp.exact_momentum = pr.exact;
+  if (pr.newton) cp.drag_linearisation = DragLinearisation::newton;
   CoupledStepper<3> stepper(grains, fluid, m, cp);
   const double weight = (rho_p - rho_f) * g * std::numbers::pi / 6.0 * d * d * d;
   double worst = 0.0, largest = 0.0, low_sigma = 1.0, high_sigma = 0.0;
@@ -555,11 +584,11 @@ void check_shell_exchange(const ShellExchange& pr) {
                             << to_grain.transpose();
   }
   std::printf(
-      "[momentum shell%s%s%s%s] max |to_fluid + to_grain| / W = %.2e, largest drag %.3f W, shell law "
+      "[momentum shell%s%s%s%s%s] max |to_fluid + to_grain| / W = %.2e, largest drag %.3f W, shell law "
       "weight %.4f .. %.4f, x %.3f %.3f %.3f\n",
       pr.shell ? "" : " off", pr.periodic ? ", periodic face" : ", wall", pr.dense ? ", dense rule" : "",
-      pr.exact ? ", exact" : "", worst, largest, low_sigma, high_sigma, grains.bodies.x[0].x(), grains.bodies.x[0].y(),
-      grains.bodies.x[0].z());
+      pr.exact ? ", exact" : "", pr.newton ? ", newton" : "", worst, largest, low_sigma, high_sigma,
+      grains.bodies.x[0].x(), grains.bodies.x[0].y(), grains.bodies.x[0].z());
   EXPECT_GT(largest, 0.1) << "the grain must have a drag to exchange";
   if (pr.shell && !pr.periodic) {
     EXPECT_GT(low_sigma, 0.0) << "the grain must stay in the wall's blend";
@@ -589,4 +618,19 @@ TEST(Momentum, FluidReceivesTheReactionOfAShellBlendedGrainAtAWallExactMomentum)
 TEST(Momentum, FluidReceivesTheDragOfAGrainAcrossAPeriodicFace) { check_shell_exchange(across_a_periodic_face(false)); }
 TEST(Momentum, FluidReceivesTheReactionOfAShellGrainAcrossAPeriodicFaceDenseRule) {
   check_shell_exchange(across_a_periodic_face(true));
+}
+// The same identity with the Newton drag (review RH3, session 22; coupled_stepper.hpp, "Drag linearisation"): its
+// E = -beta k (u^n - v^n) of the law's part joins the shell law's E in shell_explicit_ and reaches the fluid
+// through the drag velocity; beta (1 + k) the law's part of gamma. The grain at the wall (the law's part w0 - sigma,
+// the shell law's sigma and the penalisation together) and across the periodic face (law and penalisation), at
+// Re = 2.8 of its start slip (Schiller-Naumann's k = 0.16 there: asserted > 0.1), 1e-10 W. Measured 7.3e-15 and
+// 4.4e-15 W; with E handed to the grain but not to the fluid: 4.8e-2 and 8.9e-2 W (fails).
+TEST(Momentum, FluidReceivesTheReactionOfAShellBlendedGrainAtAWallWithNewtonDrag) {
+  EXPECT_GT(drag_slip_exponent(DragLaw::schiller_naumann, 0.9, 1.0, ShellExchange{}.v0.norm(), 1.0, 0.1), 0.1);
+  ShellExchange s;
+  s.newton = true;
+  check_shell_exchange(s);
+  ShellExchange p = across_a_periodic_face(false);
+  p.newton = true;
+  check_shell_exchange(p);
 }

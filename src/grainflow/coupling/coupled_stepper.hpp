@@ -12,9 +12,9 @@
 //      (eps - eps_old)/dt inside the solver; the stepper sets phi v either way).
 //  (b) per grain g: u^n and eps interpolated at its centre with the P1 weights of the element holding
 //      it (PointLocator, hinted by the last element), w = |u - v|, beta_g = law.beta(d, eps, w, rho, mu)
-//      [kg/s] (frozen over the step: Picard-lagged in w). In 2D a grain is a disk of unit depth and the
-//      law (written for a sphere of the same diameter) is applied per unit grain VOLUME: beta_g =
-//      beta_p (pi d^2/4) / (pi d^3/6) = 1.5 beta_p / d [kg/(s m)], so that the mixture-level closures
+//      [kg/s] (frozen over the step: Picard-lagged in w; "Drag linearisation" below for newton). In 2D a grain
+//      is a disk of unit depth and the law (written for a sphere of the same diameter) is applied per unit grain
+//      VOLUME: beta_g = beta_p (pi d^2/4) / (pi d^3/6) = 1.5 beta_p / d [kg/(s m)], so that the mixture-level closures
 //      (Ergun's pressure drop, hindered settling, a fluidised bed's weight) hold in 2D with area
 //      fractions, and a lone disk settles at the sphere's terminal velocity. (The sphere's beta_p
 //      applied to a disk would make the 2D drag per unit volume 2d/3 times the 3D one.) The drag enters the fluid
@@ -234,6 +234,27 @@
 // needs the fluid solve to contain the grains' response to u^{n+1} (a rank-one block per free grain; for
 // grains held by contacts, the contact solve): not written, hence off by default.
 //
+// Drag linearisation (CoupledParameters::drag_linearisation, default picard; docs/coupling.md "The drag's
+// slip dependence: Picard or Newton"). Picard: beta = beta(s^n), s = |u - v| at the step's start, frozen.
+// A light body at its drag balance (b = beta dt / m >> 1) then maps its slip to about the balance of
+// beta(s^n), a fixed-point map of gain -k b / (1 + b), k = d ln beta / d ln s (slip_exponent, drag.hpp):
+// the slip rings (session 20, the light hinged flap). Newton: the law's part w_law beta (u - v) is taken
+// as beta (1 + k) (u^{n+1} - v^{n+1}) - beta k (u^n - v^n), k = max(0, slip_exponent) at the start's
+// slip: the implicit coefficient beta (1 + k) on BOTH sides where beta was (gamma, the grains' implicit
+// factors, kappa, a set's stiffness, exact_momentum's impulse: all from beta_ / beta_stiff_), and the
+// explicit E = -beta k (u_g^n - v^n) handed to the fluid through the drag velocity as the shell law's E
+// (v - E / beta), so that the exchange stays exact for any u^{n+1}. It is the tangent of F = beta(s) s
+// along the slip and isotropic across it (the exact tangent beta (I + k s s^T / s^2) is a tensor, which
+// the fluid's scalar gamma cannot take): across the slip it is over-implicit by beta k (an O(dt) damping
+// of the slip's turning), and at a steady state (s^{n+1} = s^n) it is the law exactly. k < 0 (Di Felice's
+// and Rong's chi(Re) in dense beds at Re ~ 1, down to -0.014) is clamped to 0: Picard's gain -k b/(1 + b)
+// is then positive (monotone), and beta (1 + k) < beta would weaken the implicit step. Applies to the law
+// part of every grain (free grains, clusters, fixed sets with free axes or free rotation, prescribed
+// bodies: for the fluid the same tangent in u); not to the shell law's part (its beta is Picard-lagged
+// in the shell's slip, its E already explicit), the penalisation (linear in the slip: k = 0) nor the
+// total-force blend (off). Refused with the predictor-corrector and explicit grain drag. A restart needs
+// nothing new (k from the state).
+//
 // Schemes (CoupledParameters::scheme; docs/coupling.md):
 // - staggered (default): (a)-(e) above; backward Euler in the drag, first order, L-stable.
 // - predictor_corrector: (P) the grains are advanced over dt with the fluid force of the start (u^n,
@@ -272,6 +293,10 @@ enum class CouplingScheme { staggered, predictor_corrector };
 // grainflow::Error listing the known ones (where: the case-file location for the message).
 std::string_view coupling_scheme_name(CouplingScheme scheme);
 CouplingScheme coupling_scheme_from_name(std::string_view name, const std::string& where = "coupling scheme");
+
+// How the drag's dependence on the slip enters a step (file comment, "Drag linearisation"): picard
+// (default: beta at the step's start slip, frozen) or newton (its tangent along the slip).
+enum class DragLinearisation { picard, newton };
 
 struct CoupledParameters {
   DragLaw drag = DragLaw::schiller_naumann;
@@ -314,6 +339,10 @@ struct CoupledParameters {
   // h >= 3 d. Verified in 3D only. Refused with exact_momentum.
   bool dense_bed_smoothing = false;
   double dense_smoothing_width = 1.0;  // Gaussian standard deviation of the smoothing kernel / d
+  // Drag linearisation (file comment, "Drag linearisation"; docs/coupling.md): picard (beta(s^n) frozen) or
+  // newton (beta (1 + k) implicit on both sides and -beta k s^n explicit, k = d ln beta / d ln s). Staggered
+  // scheme with implicit grain drag only.
+  DragLinearisation drag_linearisation = DragLinearisation::picard;
 };
 
 struct CoupledReport {
@@ -371,7 +400,8 @@ class CoupledStepper {
   CoupledReport update_porosity();
 
   // Nodal fields of the last step (node-major as the fluid's): porosity (after the clamp), solid
-  // flux, drag coefficient gamma [kg/(m^3 s)], drag velocity v_d (beta-weighted grain velocity).
+  // flux, drag coefficient gamma [kg/(m^3 s)], drag velocity v_d (beta-weighted grain velocity; both from the
+  // implicit beta (1 + k) and v - E / beta with drag_linearisation = newton: "Drag linearisation").
   const std::vector<double>& porosity() const { return eps_; }
   const std::vector<double>& solid_flux() const { return phi_v_; }
   const std::vector<double>& drag_coefficient() const { return gamma_; }
@@ -384,9 +414,11 @@ class CoupledStepper {
   const std::vector<double>& grain_pressure_coupling() const { return kappa_grain_; }
   const std::vector<double>& lumped_nodal_volume() const { return pcm_.nodal_volume(); }
   // Per grain (particle) of the last step: beta [kg/s] (the drag law's and the resolved penalisation's,
-  // file comment), fluid velocity at the grain after the fluid step (its P1 value averaged with the
-  // grain's node shares: at the centre for PCM, over the grain for OCM), fluid force on it (F_p + F_d,
-  // not the held one) [N], and fluid torque about its centre [N m] (zero unless resolved).
+  // file comment; with drag_linearisation = newton the law's part is the implicit beta (1 + k), so that
+  // beta (u - v) is not the drag then: fluid_force - pressure_force is, E included), fluid velocity at the
+  // grain after the fluid step (its P1 value averaged with the grain's node shares: at the centre for PCM,
+  // over the grain for OCM), fluid force on it (F_p + F_d, not the held one) [N], and fluid torque about its
+  // centre [N m] (zero unless resolved).
   const std::vector<double>& exchange_coefficients() const { return beta_; }
   const std::vector<Point>& fluid_velocity_at_grains() const { return u_grain_; }
   const std::vector<Point>& fluid_force() const { return force_; }
