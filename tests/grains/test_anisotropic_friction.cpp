@@ -23,16 +23,22 @@
 //     bit: the sphere runs are unchanged).
 // (3) The 3D rolling local solve (rolling_local.hpp) with anisotropic W_tt, W_rr: its block Gauss-Seidel,
 //     each step a block's exact local solve, reaches the minimum (against a projected-gradient descent).
+// (4) (session 22) The sweep's two-lane updates take isotropic blocks only: a run of isotropic-inertia
+//     tetrahedral clusters and spheres, where pairs form, is the unpaired run bit for bit.
 // Mutations (session 21): the slide replaced by the scaling onto the disk fails (1), (2) and (3) (the
 // cluster's alignment error 0.085, 4.9 degrees; the rolling solve 1.7 of the bounds off); the solver's
 // call alone removed fails (2); the rolling solve's block steps back to the projections fail (3).
+// (Session 22) isotropic_block removed from pairable() fails (4): 208 of the 216 bodies end differently (53756 pairs against 2675).
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <random>
+#include <vector>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <Eigen/QR>
 
 #include "grainflow/grains/frames.hpp"
@@ -391,4 +397,86 @@ TEST(AnisotropicFriction, RollingLocalSolve3DReachesTheMinimum) {
   EXPECT_GT(n_bound, 300);  // the bounds reached
   EXPECT_LT(worst, 1e-10);
   std::printf("[rolling local 3D, anisotropic] worst error %.2e of the bounds, %d cases on a bound\n", worst, n_bound);
+}
+
+TEST(AnisotropicFriction, PairedUpdatesLeaveAnisotropicBlocksToTheSlide) {
+  // The sweep's two-lane updates (update_pair, solver.cpp) scale onto the disk; pairable() gives them
+  // only contacts whose W_tt is isotropic (detail::isotropic_block), the others going through update()'s
+  // exact slide. A pair needs two bodies with a scalar world inverse inertia: regular tetrahedra of four
+  // spheres (an isotropic inertia tensor, sum m (|d|^2 I - d d^T) = (8/3) m |d|^2 I; set to the exact
+  // scalar, which the eigensolver gives only to rounding), whose contacts' lever arms are off the
+  // normal, so that their blocks are anisotropic (with a cluster on either side). 108 of them and 108
+  // spheres (radius 2 r, their contacts with each other isotropic and paired) on a loose lattice with
+  // random velocities in a box: the run with pairs must be the run without them bit for bit
+  // (PairedUpdates.* for spheres), with pairs used and cluster contacts sliding on anisotropic blocks.
+  // Mutation (session 22): the isotropic_block test removed from pairable() makes the end states differ.
+  const double r = 1e-3, d = 1.2 * r, pitch = 4.6 * r;
+  const int n = 6;
+  GrainSystem<3> runs[2];
+  StepReport total[2];
+  int n_aniso_sliding = 0;
+  for (int k = 0; k < 2; ++k) {
+    GrainSystem<3>& s = runs[k];
+    s.paired_updates = k == 0;
+    s.gravity = Vec3(0, 0, -9.81);
+    s.set_friction(0, 0, 0.4);
+    s.parameters.tolerance_absolute = 1e-6;
+    const double side = n * pitch;
+    s.boundaries.add_box(Vec3::Zero(), Vec3(side, side, 2 * side), s.boundaries.add_tag("box"));
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> u(-1, 1);
+    const double e = d / std::sqrt(3.0);
+    const Vec3 tet[4] = {Vec3(e, e, e), Vec3(e, -e, -e), Vec3(-e, e, -e), Vec3(-e, -e, e)};
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j)
+        for (int l = 0; l < n; ++l) {
+          const Vec3 c = (Vec3(i, j, l) + Vec3::Constant(0.5)) * pitch;
+          const Eigen::Matrix3d rot =
+              Eigen::AngleAxisd(3.0 * u(rng), Vec3(u(rng), u(rng), u(rng)).normalized()).toRotationMatrix();
+          const Vec3 v = Vec3(u(rng), u(rng), u(rng)) * 0.1;
+          if ((i + j + l) % 2 != 0) {  // a sphere (the pairs that stay: sphere-sphere contacts)
+            s.add_grain(c, 2 * r, 2500, 0, v);
+            continue;
+          }
+          std::vector<Vec3> centres;
+          for (const Vec3& t : tet) centres.push_back(c + rot * t);
+          const int b = s.add_cluster(centres, {r, r, r, r}, 2500, 0, v);
+          const Vec3 ii = s.bodies.inverse_inertia[b];
+          ASSERT_LT((ii - Vec3::Constant(ii.mean())).norm(), 1e-10 * ii.mean());  // isotropic to rounding
+          s.bodies.inverse_inertia[b] = Vec3::Constant(ii[0]);
+        }
+    for (int step = 0; step < 40; ++step) {
+      const StepReport rep = s.step(1e-3);
+      ASSERT_TRUE(rep.converged);
+      total[k].n_iterations += rep.n_iterations;
+      total[k].n_contact_updates += rep.n_contact_updates;
+      total[k].n_paired_updates += rep.n_paired_updates;
+      if (k == 0) {
+        const ContactSet<3>& c = s.contacts();
+        for (std::size_t m = 0; m < c.size(); ++m) {
+          const Vec3 p = c.impulse[m];
+          if (c.body_b[m] < 0 || !(p[0] > 0.0) || detail::isotropic_block(c.w_tt_inverse[m])) continue;
+          n_aniso_sliding += V2(p[1], p[2]).norm() >= c.mu[m] * p[0] * (1 - 1e-12);
+        }
+      }
+    }
+  }
+  std::printf("tetrahedra: %ld sweeps, %ld updates, %ld pairs; %d sliding cluster contacts with anisotropic "
+              "blocks (end of steps)\n",
+              total[0].n_iterations, total[0].n_contact_updates, total[0].n_paired_updates, n_aniso_sliding);
+  EXPECT_GT(total[0].n_paired_updates, 1000);  // (the mutation pairs the anisotropic ones too)
+  EXPECT_EQ(total[1].n_paired_updates, 0);
+  EXPECT_GT(n_aniso_sliding, 100);
+  EXPECT_EQ(total[0].n_iterations, total[1].n_iterations);
+  EXPECT_EQ(total[0].n_contact_updates, total[1].n_contact_updates);
+  const auto& a = runs[0].bodies;
+  const auto& b = runs[1].bodies;
+  ASSERT_EQ(a.size(), b.size());
+  long differ = 0;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    differ += std::memcmp(a.x[i].data(), b.x[i].data(), sizeof(Vec3)) != 0 ||
+              std::memcmp(a.v[i].data(), b.v[i].data(), sizeof(Vec3)) != 0 ||
+              std::memcmp(a.omega[i].data(), b.omega[i].data(), sizeof(Vec3)) != 0 ||
+              std::memcmp(a.q[i].coeffs().data(), b.q[i].coeffs().data(), 4 * sizeof(double)) != 0;
+  EXPECT_EQ(differ, 0) << "bodies whose state differs, of " << a.size();
 }

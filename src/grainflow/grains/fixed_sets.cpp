@@ -20,6 +20,7 @@
 #include <string>
 
 #include "grainflow/core/error.hpp"
+#include "grainflow/grains/frames.hpp"
 #include "grainflow/grains/grain_system.hpp"
 #include "grainflow/grains/products.hpp"
 
@@ -678,16 +679,12 @@ void GrainSystem<dim>::setup_driven_contacts() {
     bodies.v[rep] += sign * effective_inverse_mass_[rep] * pw.cwiseProduct(d.free_mask);
     if (d.rotates) bodies.omega[rep] += sign * d.inverse_inertia * d.axis.dot(D::cross_to_spin(r, pw)) * d.axis;
   };
-  // W_tt^-1, or where W_tt is singular its pseudo-inverse: a set that can move along one tangent only
-  // (3D: a wheel turning about y, free along x and z, on a wall: no compliance along y) still has
-  // friction along the other, W_tt = l t t^T, W_tt^+ = W_tt / l^2 (l its trace). (The plain inverse,
-  // bit for bit, where W_tt is regular (det above 1e-12 l^2; 2D: w_tt > 0); 0 where it is 0.)
-  auto tangent_inverse = [](const typename ContactSet<dim>::TangentMat& wtt) {
-    using TM = typename ContactSet<dim>::TangentMat;
-    const double trace = wtt.trace(), det = wtt.determinant();
-    if (dim == 2 || det > 1e-12 * trace * trace) return det > 0 ? TM(wtt.inverse()) : TM(TM::Zero());
-    return trace > 0 ? TM(wtt / (trace * trace)) : TM(TM::Zero());
-  };
+  // W_tt^-1, or where W_tt is singular (det <= 1e-12 l^2, l its trace) the pseudo-inverse of its
+  // rank-one part, (1/l1) t t^T: a set that can move along one tangent only (3D: a wheel turning about
+  // y, free along x and z, on a wall: no compliance along y) still has friction along the other; 0
+  // where it is 0 (detail::tangent_inverse, frames.hpp). (The plain inverse, bit for bit, where W_tt is
+  // regular; 2D: w_tt > 0.) The sweep's update tells the two apart (detail::rigid_inverse) and solves
+  // such a contact's friction by detail::rigid_coulomb, exactly (docs/grains.md "The friction update").
   // A contact of a set: with a free grain (its response), a wall (none), a body of a set with an
   // imposed motion (none: W from the set's side only) or a body of another free set (its set's
   // response: a two-set contact, both sides moved by the sweeps). Bodies of one set make no contact
@@ -730,7 +727,7 @@ void GrainSystem<dim>::setup_driven_contacts() {
     k.w_nn = w(0, 0);
     k.w_tn = w.template block<dim - 1, 1>(1, 0);
     const typename ContactSet<dim>::TangentMat wtt = w.template block<dim - 1, dim - 1>(1, 1);
-    k.w_tt_inverse = tangent_inverse(wtt);
+    k.w_tt_inverse = detail::tangent_inverse(wtt);
     if (!(k.w_nn > 1e-12 * w.trace())) {
       // its normal along the set's imposed directions (to 1e-6 rad) with nothing compliant on the other
       // side (a wall, an imposed body: a plate free along y only, its end grains at the side walls):

@@ -103,4 +103,104 @@ inline T disk_local_solve(const Mat& a, T x, double limit) {
   return x;
 }
 
+// A fixed set's contact (setup_driven_contacts, fixed_sets.cpp) whose 3D tangential block W_tt (l its
+// trace) is singular, det W_tt <= 1e-12 l^2 (rigid_tangent): the set moves along one tangent at most
+// (a wheel turning about y, free along x and z, at a wall: none along y). Its sweep record holds the
+// pseudo-inverse of W_tt's rank-one part, (1/l1) t t^T (l1 the larger eigenvalue, t its unit
+// eigenvector; the other, <= 1e-12 l, is the rounding of a rigid direction), or 0 where W_tt = 0; 2D:
+// w_tt = 0, and 0. Elsewhere the plain inverse, bit for bit as before. The two kinds are told apart by
+// rigid_inverse: det / trace^2 is <= 1e-15 for the rank-one part (rounding), > 1e-12 (1 - 1e-3) for a
+// regular inverse (det(W^-1) / tr(W^-1)^2 = det W / (tr W)^2, to a rounding of eps tr^2 / det <= 2e-4).
+inline bool rigid_tangent(const Eigen::Matrix2d& wtt) {
+  const double trace = wtt.trace();
+  return !(wtt.determinant() > 1e-12 * trace * trace);
+}
+inline bool rigid_tangent(const Eigen::Matrix<double, 1, 1>& wtt) { return !(wtt(0, 0) > 0.0); }
+inline bool rigid_inverse(const Eigen::Matrix2d& a) {
+  const double trace = a.trace();
+  return !(a.determinant() > 1e-14 * trace * trace);
+}
+inline bool rigid_inverse(const Eigen::Matrix<double, 1, 1>& a) { return !(a(0, 0) > 0.0); }
+// the leading unit eigenvector of a symmetric 2 x 2 block (a diagonal one's: its axis, exactly)
+inline Eigen::Vector2d leading_direction(const Eigen::Matrix2d& m) {
+  if (m(0, 1) == 0.0 && m(1, 0) == 0.0) return m(0, 0) >= m(1, 1) ? Eigen::Vector2d::UnitX() : Eigen::Vector2d::UnitY();
+  const double th = 0.5 * std::atan2(m(0, 1) + m(1, 0), m(0, 0) - m(1, 1));
+  return Eigen::Vector2d(std::cos(th), std::sin(th));
+}
+inline Eigen::Matrix2d tangent_inverse(const Eigen::Matrix2d& wtt) {
+  if (!rigid_tangent(wtt)) {
+    const double det = wtt.determinant();
+    return det > 0 ? Eigen::Matrix2d(wtt.inverse()) : Eigen::Matrix2d::Zero();
+  }
+  const double l1 = 0.5 * (wtt.trace() + std::hypot(wtt(0, 0) - wtt(1, 1), wtt(0, 1) + wtt(1, 0)));
+  if (!(l1 > 0.0)) return Eigen::Matrix2d::Zero();
+  const Eigen::Vector2d t = leading_direction(wtt);
+  return Eigen::Matrix2d(t * t.transpose() / l1);
+}
+inline Eigen::Matrix<double, 1, 1> tangent_inverse(const Eigen::Matrix<double, 1, 1>& wtt) {
+  using M1 = Eigen::Matrix<double, 1, 1>;
+  return wtt.determinant() > 0 ? M1(wtt.inverse()) : M1(M1::Zero());
+}
+
+// Coulomb's law at such a contact (rigid_tangent; docs/grains.md "The friction update"), exact. With
+// W = W_tt positive semi-definite of rank one, W = l t t^T (s the unit tangent normal to t, along which
+// the contact has no compliance), or zero (2D: w_tt = 0; 3D: a set with no tangential freedom at the
+// contact), u_t = W p + q, q = u_t - W p_t from the current impulse p_t and velocity u_t, and the law
+// is min 1/2 p^T W p + q^T p over |p| <= R:
+// - q_s = s.q != 0 (a slip along s, which no impulse changes: an imposed velocity, a moving wall): the
+//   minimum is on the circle, (W + nu I) p = -q with nu > 0 the root of |p(nu)| = R, unique, p_s =
+//   -q_s / nu, p_t = -q_t / (l + nu): u_t = -nu p, the friction opposes the whole slip (a wheel dragged
+//   sideways has no grip left along t to the extent that it slides along s);
+// - q_s = 0: p = p_t t with p_t = -q_t / l clamped to [-R, R]. Where -q_t / l is inside, any p_s with
+//   |p| <= R is a minimum too (u_t = 0 for all of them); this is the one of least norm, p_s = 0, the
+//   limit of the unique minimiser for W + eps I (a compliance eps along s) as eps -> 0.
+// A slip |q_s| <= slip_floor counts as none (the caller's rounding of u_t: the solution jumps at q_s = 0
+// in the sticking case, from p_s = 0 to |p| = R, which a rounding of 1e-16 would otherwise decide).
+// a = (1/l) t t^T (tangent_inverse: l = 1 / tr(a), t its leading eigenvector), or 0. The result does not
+// depend on the part of p_t along s (no velocity depends on it), which the update x = p_t - a u_t of
+// disk_local_solve would keep, stale, and which it would take for the whole problem's (p_t's disk
+// shrunk by it; the slip along s ignored: a = W^+ drops it). The root by Newton's method on
+// phi(nu) = 1/|p(nu)| - 1/R, increasing and concave for nu above minus W's least eigenvalue, here 0
+// (More and Sorensen 1983, the trust-region secular equation), from nu = |q_s| / R, where
+// |p| >= |p_s| = R: phi <= 0, so the iterates rise monotonically to the root; scaled onto the circle at
+// the end.
+inline Eigen::Matrix<double, 1, 1> rigid_coulomb(const Eigen::Matrix<double, 1, 1>&, const Eigen::Matrix<double, 1, 1>&,
+                                                 const Eigen::Matrix<double, 1, 1>& ut, double limit, double slip_floor) {
+  // 2D: w_tt = 0, q = u_t
+  Eigen::Matrix<double, 1, 1> p;
+  p[0] = limit > 0.0 && std::abs(ut[0]) > slip_floor ? std::copysign(limit, -ut[0]) : 0.0;
+  return p;
+}
+inline Eigen::Vector2d rigid_coulomb(const Eigen::Matrix2d& a, const Eigen::Vector2d& pt, const Eigen::Vector2d& ut,
+                                     double limit, double slip_floor) {
+  if (!(limit > 0.0)) return Eigen::Vector2d::Zero();
+  const double tr = a.trace();
+  if (!(tr > 0.0)) {  // W = 0: q = u_t
+    const double un = ut.norm();
+    return un > slip_floor ? Eigen::Vector2d(-(limit / un) * ut) : Eigen::Vector2d::Zero();
+  }
+  const Eigen::Vector2d t = leading_direction(a), s(-t[1], t[0]);
+  const double l = 1.0 / tr;  // W's eigenvalue along t
+  const double qt = t.dot(ut) - l * t.dot(pt), qs = s.dot(ut);
+  if (!(std::abs(qs) > slip_floor)) {
+    const double y = -qt / l;
+    return (std::abs(y) <= limit ? y : std::copysign(limit, y)) * t;
+  }
+  double nu = std::abs(qs) / limit;
+  double yt = -qt / (l + nu), ys = -qs / nu;
+  for (int it = 0; it < 100; ++it) {
+    const double n2 = yt * yt + ys * ys, n = std::sqrt(n2);
+    if (!(n > limit * (1.0 + 4e-16))) break;
+    // phi' = (p_t^2 / (l + nu) + p_s^2 / nu) / |p|^3
+    const double step = n2 * (n / limit - 1.0) / (yt * yt / (l + nu) + ys * ys / nu);
+    if (!(step > 1e-15 * nu)) break;
+    nu += step;
+    yt = -qt / (l + nu);
+    ys = -qs / nu;
+  }
+  const Eigen::Vector2d p = yt * t + ys * s;
+  const double np = p.norm();
+  return np > 0.0 ? Eigen::Vector2d(p * (limit / np)) : Eigen::Vector2d::Zero();
+}
+
 }  // namespace grainflow::grains::detail

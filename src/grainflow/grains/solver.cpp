@@ -963,8 +963,18 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
     TangentVec pt;
     RollVec dm;
     if (!rc) {
-      // Coulomb's disk; sliding in 3D with an anisotropic W_tt: the exact local solve (frames.hpp)
-      pt = disk_local_solve(k.w_tt_inverse, TangentVec(p.template tail<dim - 1>() - k.w_tt_inverse * ut), k.mu * pn);
+      // Coulomb's disk; sliding in 3D with an anisotropic W_tt: the exact local solve (frames.hpp); a
+      // set's contact with a singular W_tt (its record's rank-one inverse, setup_driven_contacts):
+      // rigid_coulomb, its slip along the rigid tangent counted from 1e-12 of the speeds u is made of
+      // (below: the rounding of u_t)
+      if (masked && detail::rigid_inverse(k.w_tt_inverse)) {
+        double speeds = v[a].norm() + omega[a].norm() * ra.norm();
+        speeds += b >= 0 ? v[b].norm() + omega[b].norm() * k.rb.norm() : k.rb.norm();
+        if (lees_jump) speeds += std::abs(lees_jump[c]);
+        pt = detail::rigid_coulomb(k.w_tt_inverse, TangentVec(p.template tail<dim - 1>()), ut, k.mu * pn, 1e-12 * speeds);
+      } else {
+        pt = disk_local_solve(k.w_tt_inverse, TangentVec(p.template tail<dim - 1>() - k.w_tt_inverse * ut), k.mu * pn);
+      }
     } else {
       // the rolling velocity w_r = P^T (w_a - w_b) (a wall: its angular velocity), after the normal change
       const Spin spin = omega[a] - (b >= 0 ? omega[b] : rc->wall_omega);
