@@ -43,6 +43,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <numbers>
 #include <random>
 
@@ -437,6 +438,62 @@ TEST(SetFriction, WheelThatIsNotDraggedRollsAtFiveSevenths) {
               v[0] - w * ball.R, n_stick);
 }
 
+TEST(SetFriction, OpenNoopUpdatesAreTheUpdatesAtASetsContacts) {
+  // The open no-op updates (solver.cpp open_noop; OpenNoopUpdates.SameIteratesBitForBit) write an open
+  // contact's p_t as p_t* times +0 (p_t* = p_t - W_tt^-1 u_t, the record's inverse), the update's result
+  // on the disk of radius mu p_n = +0, zero signs included; at a set's contact with a singular W_tt the
+  // update is rigid_coulomb's, which must give the same zeros. The wheel of the tests above (free along
+  // x and z, turning about y: its record rank one), 0.1 R above the floor (listed: inside the alert
+  // distance) moving away from it without gravity, in either direction along x (p_t*'s component along
+  // x of either sign, its zero -0 for one of them): the runs with and without the shortcut must end with
+  // the same impulses and velocities bit for bit, the shortcut taken. (Mutation, session 22 RH1: the
+  // rigid_coulomb of 1aa78a8, +0 for mu p_n = +0, makes the impulses differ in their zero signs.)
+  for (const double vx : {0.3, -0.3}) {
+    GrainSystem<3> runs[2];
+    long noops = 0, negative_zeros = 0, rigid = 0;
+    for (int k = 0; k < 2; ++k) {
+      GrainSystem<3>& s = runs[k];
+      s.open_noop_updates = k == 0;
+      s.gravity = Vec3::Zero();
+      test::add_floor(s);
+      const double R = 0.01;
+      const int b = s.add_grain(Vec3(0, 0, 1.1 * R), R, rho, 0, Vec3(vx, 0, 0.01));
+      s.set_fixed_group(b, 0);
+      s.set_friction(0, 0, 0.3);
+      GrainSystem<3>::FixedMotion m;
+      m.free = {true, false, true};
+      m.free_rotation = true;
+      m.rotation_axis.direction = Vec3::UnitY();
+      s.set_fixed_motion(0, m);
+      for (int step = 0; step < 5; ++step) {
+        const StepReport rep = s.step(1e-3);
+        ASSERT_TRUE(rep.converged);
+        if (k == 0) noops += rep.n_open_noop_updates;
+        const ContactSet<3>& c = s.contacts();
+        for (std::size_t l = 0; l < c.size(); ++l) {
+          rigid += k == 0 && detail::rigid_inverse(c.w_tt_inverse[l]);
+          for (int i = 1; i < 3; ++i) negative_zeros += k == 0 && c.impulse[l][i] == 0.0 && std::signbit(c.impulse[l][i]);
+        }
+      }
+    }
+    EXPECT_GT(noops, 0);
+    EXPECT_GT(rigid, 0);
+    const ContactSet<3>& c0 = runs[0].contacts();
+    const ContactSet<3>& c1 = runs[1].contacts();
+    ASSERT_EQ(c0.size(), c1.size());
+    ASSERT_GT(c0.size(), 0u);
+    for (std::size_t l = 0; l < c0.size(); ++l)
+      EXPECT_EQ(std::memcmp(c0.impulse[l].data(), c1.impulse[l].data(), sizeof(Vec3)), 0) << vx << " contact " << l;
+    for (std::size_t i = 0; i < runs[0].bodies.size(); ++i) {
+      EXPECT_EQ(std::memcmp(runs[0].bodies.v[i].data(), runs[1].bodies.v[i].data(), sizeof(Vec3)), 0) << vx;
+      EXPECT_EQ(std::memcmp(runs[0].bodies.omega[i].data(), runs[1].bodies.omega[i].data(), sizeof(Vec3)), 0) << vx;
+    }
+    std::printf("wheel above a floor, v_x %.1f: %ld open no-op updates, %ld rigid records, %ld -0 tangential "
+                "impulses with the shortcut\n",
+                vx, noops, rigid, negative_zeros);
+  }
+}
+
 TEST(SetFriction, SetTurningAboutATiltedAxisSlidesAgainstItsSlip) {
   // W_tt regular and anisotropic: (a) free along x, y, z and turning about (1, 2, 2)/3; (b) free along
   // x and z, turning about (2, 1, 2)/3, dragged at 0.1 m/s along y
@@ -517,7 +574,78 @@ void plate_slides(const typename Dim<dim>::Vec& V) {
               worst, worst_force);
 }
 
+// The same plate, without an imposed motion, dropped onto a floor (from 0.05 r at 0.37 m/s) on which it
+// comes to rest, the contact normal off by rounding only, so that W_tt is the rounding of a rigid
+// tangent, not 0: 2D, the floor segment's closest point away from its origin (n_x ~ eps |x| / r ~ 5e-14,
+// w_tt ~ 2e-27 / M); 3D, a floor mesh horizontal to rounding (its vertices at z = -+1e-16 y: the normal
+// off by 1e-16, W_tt ~ 1e-32 / M). Nothing pushes it sideways, and its contacts have no slip beyond the
+// rounding of u_t: its friction is 0 (the least-norm impulse, above; statics: no tangential load), to
+// 1e-12 of mu p_n at each contact and on the floor's force. Without the rounding threshold of
+// setup_driven_contacts (W_tt below 1e-12 tr W counts as 0), that block's inverse, ~1e27 M, turned the
+// rounding of u_t (~1e-16 of the speeds) into a sliding mu p_n of either sign (2D: the interval's clamp;
+// 3D: rigid_coulomb's rank-one solve, -q_t / l clamped): measured (session 22, RH1) friction mu p_n at
+// the contacts and a floor tangential force of mu times its normal force, in 2D and 3D.
+template <int dim>
+void plate_rests() {
+  using Vec = typename Dim<dim>::Vec;
+  GrainSystem<dim> s;
+  const double mu = 0.4, r = 2e-3, h = 1e-3;
+  Vec up = Vec::Zero();
+  up[dim - 1] = 1.0;
+  s.gravity = -g * up;
+  int floor;
+  if constexpr (dim == 2) {
+    floor = test::add_floor(s);
+  } else {
+    floor = s.boundaries.add_tag("floor");
+    const double e = 1e-16;
+    s.boundaries.add_mesh({Vec3(-1, -1, e), Vec3(1, -1, e), Vec3(1, 1, -e), Vec3(-1, 1, -e)}, {{0, 1, 2}, {0, 2, 3}},
+                          {floor, floor});
+  }
+  for (int i = 0; i < 3; ++i) {
+    Vec x = Vec::Constant(0.3137);
+    x[0] += 2 * r * i;
+    x[dim - 1] = 1.05 * r;
+    s.set_fixed_group(s.add_grain(x, r, rho, 0, Vec(-0.37 * up)), 0);
+  }
+  s.set_friction(0, 0, mu);
+  typename GrainSystem<dim>::FixedMotion m;
+  m.free[dim - 1] = true;
+  s.set_fixed_motion(0, m);
+  const double mass = 3 * s.mass(0);
+  double worst = 0.0, worst_force = 0.0;
+  int n = 0, n_rounding = 0;
+  for (int i = 0; i < 200; ++i) {
+    ASSERT_TRUE(s.step(h).converged);
+    const ContactSet<dim>& c = s.contacts();
+    for (std::size_t k = 0; k < c.size(); ++k) {
+      if (!(c.impulse[k][0] > 0.0)) continue;
+      ++n;
+      // the set's W_tt (its response along its free axis only, a wall opposite): its trace
+      double wtt = 0.0;
+      for (int l = 1; l < dim; ++l) wtt += c.frame[k](dim - 1, l) * c.frame[k](dim - 1, l) / mass;
+      n_rounding += wtt > 0.0 && wtt < 1e-20 / mass;
+      worst = std::max(worst, c.impulse[k].template tail<dim - 1>().norm() / (mu * c.impulse[k][0]));
+    }
+    const Vec f = s.boundaries.tag_force[floor];
+    worst_force = std::max(worst_force, (f - f.dot(up) * up).norm() / (mu * std::abs(f.dot(up))));
+  }
+  EXPECT_GE(n, 200);
+  EXPECT_GT(n_rounding, 50);  // the case: W_tt > 0 from the normal's rounding only
+  EXPECT_LE(worst, 1e-12);
+  EXPECT_LE(worst_force, 1e-12);
+  EXPECT_NEAR(s.fixed_set_position(0)[dim - 1], r, 1e-6 * r);  // at rest on the floor (1e-6 r: its overlap)
+  std::printf("%dD plate at rest on a floor: %d pushing contacts (%d with a rounding-level W_tt), friction %.2e "
+              "of mu p_n, floor's tangential force %.2e of mu times its normal force\n",
+              dim, n, n_rounding, worst, worst_force);
+}
+
 }  // namespace
+
+TEST(SetFriction, PlateAtRestOnAFloorHasNoFrictionFromRounding) {
+  plate_rests<2>();
+  plate_rests<3>();
+}
 
 TEST(SetFriction, PlateMovedOverAFloorFeelsItsFriction) {
   plate_slides<2>(Vec2(0.3, 0.0));

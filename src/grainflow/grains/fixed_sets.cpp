@@ -727,7 +727,13 @@ void GrainSystem<dim>::setup_driven_contacts() {
     k.w_nn = w(0, 0);
     k.w_tn = w.template block<dim - 1, 1>(1, 0);
     const typename ContactSet<dim>::TangentMat wtt = w.template block<dim - 1, dim - 1>(1, 1);
-    k.w_tt_inverse = detail::tangent_inverse(wtt);
+    // a W_tt below 1e-12 of W's trace is the rounding of rigid tangents (its set cannot move along the
+    // contact's tangents to 1e-6 rad, nothing compliant opposite: a plate free along y on a floor whose
+    // normal is off by 5e-14, w_tt ~ 2e-27 / M), 0 as W_nn's below: rigid_coulomb's W = 0 solve, not an
+    // inverse of ~1e27 M, which turned the rounding of u_t into a sliding mu p_n of either sign at rest
+    // (SetFriction.PlateAtRestOnAFloorHasNoFrictionFromRounding; session 22, RH1)
+    using TangentMat = typename ContactSet<dim>::TangentMat;
+    k.w_tt_inverse = wtt.trace() > 1e-12 * w.trace() ? detail::tangent_inverse(wtt) : TangentMat(TangentMat::Zero());
     if (!(k.w_nn > 1e-12 * w.trace())) {
       // its normal along the set's imposed directions (to 1e-6 rad) with nothing compliant on the other
       // side (a wall, an imposed body: a plate free along y only, its end grains at the side walls):

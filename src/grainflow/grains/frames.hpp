@@ -142,6 +142,16 @@ inline Eigen::Matrix<double, 1, 1> tangent_inverse(const Eigen::Matrix<double, 1
   return wtt.determinant() > 0 ? M1(wtt.inverse()) : M1(M1::Zero());
 }
 
+// rigid_coulomb (below) where mu p_n = 0 (an open contact, or mu = 0): p = 0 with disk_local_solve's
+// zero signs, p_t* = p_t - a u_t times +0, which the open no-op updates write (solver.cpp open_noop: the
+// same iterates bit for bit, zero signs included; SetFriction.OpenNoopUpdatesAreTheUpdatesAtASetsContacts;
+// session 22, RH1); +0 where p_t* is not finite.
+template <class T, class Mat>
+inline T rigid_zero(const Mat& a, const T& pt, const T& ut) {
+  const T x = pt - a * ut;
+  return x.allFinite() ? T(x * 0.0) : T(T::Zero());
+}
+
 // Coulomb's law at such a contact (rigid_tangent; docs/grains.md "The friction update"), exact. With
 // W = W_tt positive semi-definite of rank one, W = l t t^T (s the unit tangent normal to t, along which
 // the contact has no compliance), or zero (2D: w_tt = 0; 3D: a set with no tangential freedom at the
@@ -164,16 +174,18 @@ inline Eigen::Matrix<double, 1, 1> tangent_inverse(const Eigen::Matrix<double, 1
 // (More and Sorensen 1983, the trust-region secular equation), from nu = |q_s| / R, where
 // |p| >= |p_s| = R: phi <= 0, so the iterates rise monotonically to the root; scaled onto the circle at
 // the end.
-inline Eigen::Matrix<double, 1, 1> rigid_coulomb(const Eigen::Matrix<double, 1, 1>&, const Eigen::Matrix<double, 1, 1>&,
+inline Eigen::Matrix<double, 1, 1> rigid_coulomb(const Eigen::Matrix<double, 1, 1>& a,
+                                                 const Eigen::Matrix<double, 1, 1>& pt,
                                                  const Eigen::Matrix<double, 1, 1>& ut, double limit, double slip_floor) {
   // 2D: w_tt = 0, q = u_t
   Eigen::Matrix<double, 1, 1> p;
-  p[0] = limit > 0.0 && std::abs(ut[0]) > slip_floor ? std::copysign(limit, -ut[0]) : 0.0;
+  if (!(limit > 0.0)) return rigid_zero(a, pt, ut);
+  p[0] = std::abs(ut[0]) > slip_floor ? std::copysign(limit, -ut[0]) : 0.0;
   return p;
 }
 inline Eigen::Vector2d rigid_coulomb(const Eigen::Matrix2d& a, const Eigen::Vector2d& pt, const Eigen::Vector2d& ut,
                                      double limit, double slip_floor) {
-  if (!(limit > 0.0)) return Eigen::Vector2d::Zero();
+  if (!(limit > 0.0)) return rigid_zero(a, pt, ut);
   const double tr = a.trace();
   if (!(tr > 0.0)) {  // W = 0: q = u_t
     const double un = ut.norm();
