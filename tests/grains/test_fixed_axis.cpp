@@ -297,8 +297,8 @@ TEST(FixedAxis, BadAxesAreRefused) {
   m.rotation_axis = Eigen::Vector3d(0, 0, -2);
   s.set_fixed_motion(0, m);
   EXPECT_NO_THROW(s.set_periodic(box));
-  m.rotation_axis = Eigen::Vector3d(0, 1e-3, 1);
-  EXPECT_NE(error_of([&] { s.set_fixed_motion(0, m); }).find("periodic axis z"), std::string::npos);
+  m.rotation_axis = Eigen::Vector3d(0, 1e-3, 1);  // (since session 22 through the images: test_free_set_periodic.cpp)
+  EXPECT_NO_THROW(s.set_fixed_motion(0, m));
   GrainSystem<2> s2;
   s2.set_fixed_group(s2.add_grain(Vec2(0, 0), 1e-3, rho, 0), 0);
   GrainSystem<2>::FixedMotion m2;

@@ -29,7 +29,8 @@
 //   tolerance). (A column of three grains there is an unstable equilibrium: it topples off the plate as
 //   soon as the plate tilts, a disturbance growing tenfold every 30 ms);
 // - bad input: a torque without free rotation, an angular velocity in the motion (the bodies' is the initial
-//   one), a pivot with free axes, a negative inertia, free rotation across a periodic axis.
+//   one), a pivot with free axes, a negative inertia (free rotation across a periodic axis: accepted since
+//   session 22, test_free_set_periodic.cpp).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -415,7 +416,9 @@ TEST(FixedRotation, BadRotationsAreRefused) {
   box.axis[0] = true;
   box.lo[0] = -0.01;
   box.hi[0] = 0.01;
-  EXPECT_NE(error_of([&] { s3.set_periodic(box); }).find("periodic axis x"), std::string::npos);
+  // a box periodic in its plane of rotation: accepted since session 22 (through the images;
+  // test_free_set_periodic.cpp)
+  EXPECT_NO_THROW(s3.set_periodic(box));
 }
 
 // A 3D set whose bodies lie at different heights along its axis (y), turned about it through its centre

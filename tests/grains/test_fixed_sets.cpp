@@ -385,8 +385,8 @@ TEST(FixedSets, BadMotionsAreRefused) {
   box.axis = {true, false};
   box.lo = Vec2(-1, -1);
   box.hi = Vec2(1, 1);
-  e = error_of([&] { s.set_periodic(box); });
-  EXPECT_NE(e.find("free along x, which is periodic"), std::string::npos) << e;
+  EXPECT_NO_THROW(s.set_periodic(box));  // a set free along a periodic axis (session 22: test_free_set_periodic.cpp)
+  s.set_periodic({});
   s.parameters.anderson_depth = 5;
   e = error_of([&] { s.step(1e-3); });
   EXPECT_NE(e.find("NLGS sweeps only"), std::string::npos) << e;

@@ -536,7 +536,7 @@ TEST(LeesEdwardsFixed, UnsupportedFixedSetUpsAreRefused) {
   GrainSystem<2>::FixedMotion f;
   f.free = {false, true};
   e = error_of([&] { free.set_fixed_motion(0, f); });
-  EXPECT_NE(e.find("free along y, which is periodic"), std::string::npos) << e;
+  EXPECT_NE(e.find("free along y, the Lees-Edwards box's gradient axis"), std::string::npos) << e;
   // walls: still refused
   GrainSystem<2> walled;
   walled.add_grain(Vec2(0.05, 0.05), 0.01, 2500, 0);

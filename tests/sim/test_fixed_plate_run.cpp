@@ -137,7 +137,6 @@ TEST(FixedPlateRun, BadKeysAreNamed) {
   expect({"grains[2].free=[]"}, "grains[2].load", "no free axis");
   expect({"grains[2].free=[]", "grains[2].load=[]"}, "grains[2].mass", "no free axis");
   expect({"grains[2].mass=-1"}, "grains[2].mass", "");
-  expect({"grains[2].free=[\"x\"]"}, "grains[2].free", "periodic axis");
   expect({"grains[2].free=[\"z\"]"}, "grains[2].free", "not an axis");
   expect({"grains[2].free=[\"y\", \"y\"]"}, "grains[2].free", "twice");
   expect({"grains[2].angular_velocity=[1.0]"}, "grains[2].angular_velocity", "free axes");

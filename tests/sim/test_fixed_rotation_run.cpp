@@ -127,7 +127,10 @@ TEST(FixedRotationRun, BadKeysAreNamed) {
   // in a fluid a freely rotating set turns under the fluid's torque, with free axes too (a free wheel, session 18;
   // docs/coupling.md): accepted at load
   EXPECT_NO_THROW(sim::load_case_text(vane_2d, "vane.toml", {"fluid.mesh=\"channel.msh\"", "grains[0].free=[\"y\"]"}));
-  expect({"periodic.x=[0.0, 0.04]"}, "grains[0].free_rotation", "periodic along x");
+  // periodic across its plane of rotation: dry accepted at load (session 22: through the images,
+  // GrainSystem::check_fixed_motions), with a fluid refused (the fluid's torque takes no images)
+  EXPECT_NO_THROW(sim::load_case_text(vane_2d, "vane.toml", {"periodic.x=[0.0, 0.04]"}));
+  expect({"periodic.x=[0.0, 0.04]", "fluid.mesh=\"channel.msh\""}, "grains[0].free_rotation", "periodic along x");
 }
 
 // 3D through the case file: a row of spheres along z turning about y (rotation_axis = "y") through its
@@ -248,8 +251,11 @@ TEST(FixedRotationRun, BadTiltedAxesAreNamed) {
       [&] { sim::load_case_text(tilted_rod, "rod.toml", {"grains[0].angular_velocity=[1.0, 0.0, 0.0]"}); });
   EXPECT_NE(off.find("grains[0].angular_velocity"), std::string::npos) << off;
   EXPECT_NE(off.find("off the rotation axis"), std::string::npos) << off;
-  const std::string periodic =
-      error_of([&] { sim::load_case_text(tilted_rod, "rod.toml", {"periodic.z=[-0.01, 0.02]"}); });
+  // a tilted axis in a box periodic along z: dry accepted at load since session 22 (through the images), with
+  // a fluid refused
+  EXPECT_NO_THROW(sim::load_case_text(tilted_rod, "rod.toml", {"periodic.z=[-0.01, 0.02]"}));
+  const std::string periodic = error_of(
+      [&] { sim::load_case_text(tilted_rod, "rod.toml", {"periodic.z=[-0.01, 0.02]", "fluid.mesh=\"box.msh\""}); });
   EXPECT_NE(periodic.find("grains[0].free_rotation"), std::string::npos) << periodic;
   EXPECT_NE(periodic.find("periodic along z"), std::string::npos) << periodic;
   // about z in a box periodic along z: accepted, as before

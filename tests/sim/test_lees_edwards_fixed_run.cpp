@@ -3,8 +3,9 @@
 // disk near the bottom face moving along x (tag "belt") passes `grainflow check` (check_case), runs,
 // restarts bit for bit from a checkpoint written after free grains crossed the y faces (the end
 // checkpoints byte for byte), reports the force on each set in monitors.csv, keeps the fixed sets'
-// velocities (affine_velocity adds the affine field to the free grains only); and a fixed set with free
-// axes, free rotation or a velocity along y is refused naming its key.
+// velocities (affine_velocity adds the affine field to the free grains only); a fixed set free along y
+// or with a velocity along y is refused naming its key; the intruder rotating freely (session 22) passes
+// the check, runs and restarts bit for bit.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -109,16 +110,31 @@ TEST(LeesEdwardsFixedRun, IntruderCasePassesCheckAndRestartsBitForBitAfterCrossi
   EXPECT_FALSE(m.column("stress_xy").empty());
 }
 
+TEST(LeesEdwardsFixedRun, FreelyRotatingIntruderCaseRestartsBitForBit) {
+  std::string text = intruder_case;
+  const std::string tag = "tag = \"intruder\"\n";
+  text.replace(text.find(tag), tag.size(), tag + "free_rotation = true\n");
+  const std::string summary = sim::check_case(sim::load_case_text(text.c_str(), "wheel.toml"));
+  EXPECT_NE(summary.find("2 fixed"), std::string::npos) << summary;
+  const std::string a = expect_restart_after_crossings(text.c_str(), "lees_free_rotation", 0.02).first;
+  const auto m = io::read_monitor_csv(a + "/monitors.csv");
+  double torque = 0.0;
+  ASSERT_FALSE(m.column("torque_intruder_z").empty());
+  for (double t : m.column("torque_intruder_z")) torque = std::max(torque, std::abs(t));
+  EXPECT_GT(torque, 0.0) << "no torque on the freely rotating intruder";
+}
+
 TEST(LeesEdwardsFixedRun, UnsupportedFixedSetsNameTheKey) {
   auto load = [](const std::vector<std::string>& sets) {
     return error_of([&] { sim::load_case_text(intruder_case, "intruder.toml", sets); });
   };
   std::string e = load({"grains[1].velocity=[0.2, 0.1]"});
   EXPECT_NE(e.find("grains[1].velocity has a y component with periodic.shear_rate"), std::string::npos) << e;
-  e = load({"grains[0].free=[\"x\"]"});
-  EXPECT_NE(e.find("grains[0].free is given with periodic.shear_rate"), std::string::npos) << e;
-  e = load({"grains[0].free_rotation=true"});
-  EXPECT_NE(e.find("grains[0].free_rotation is given with periodic.shear_rate"), std::string::npos) << e;
+  // a free set (session 22): along y refused (its centre would cross the y faces); along x, or rotating, accepted
+  e = load({"grains[0].free=[\"y\"]"});
+  EXPECT_NE(e.find("grains[0].free = \"y\" is given with periodic.shear_rate"), std::string::npos) << e;
+  EXPECT_EQ(load({"grains[0].free=[\"x\"]"}), "");
+  EXPECT_EQ(load({"grains[0].free_rotation=true"}), "");
   // a fixed grain outside the y span: the grain system's check, through the case's build
   e = error_of([&] {
     sim::check_case(sim::load_case_text(intruder_case, "intruder.toml", {"grains[0].position=[0.015, 0.025]"}));

@@ -148,9 +148,9 @@ TEST(LeesEdwardsRun, UnsupportedCasesNameTheKey) {
   EXPECT_NE(e.find("periodic.affine_velocity is true without periodic.shear_rate"), std::string::npos) << e;
   e = load({}, "[[boundaries]]\nname = \"floor\"\nshape = \"polyline\"\npoints = [0.0, 0.0005, 0.02, 0.0005]\n");
   EXPECT_NE(e.find("periodic.shear_rate is given with walls"), std::string::npos) << e;
-  // a fixed set is met through the sheared images, a free one is refused (test_lees_edwards_fixed_run.cpp)
-  e = load({}, "[[grains]]\ngenerator = \"csv\"\nfile = \"none.csv\"\nfixed = true\nfree = [\"x\"]\n");
-  EXPECT_NE(e.find("grains[1].free is given with periodic.shear_rate"), std::string::npos) << e;
+  // a fixed set is met through the sheared images, a free one along y is refused (test_lees_edwards_fixed_run.cpp)
+  e = load({}, "[[grains]]\ngenerator = \"csv\"\nfile = \"none.csv\"\nfixed = true\nfree = [\"y\"]\n");
+  EXPECT_NE(e.find("grains[1].free = \"y\" is given with periodic.shear_rate"), std::string::npos) << e;
   // 3D: z periodic too
   const std::string three = R"(dim = 3
 [periodic]

@@ -26,6 +26,13 @@
 namespace grainflow::grains {
 
 namespace {
+// A length as short text (0.000123 m, 1.23e-05 m: 3 digits).
+std::string metres(double x) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.3g m", x);
+  return text;
+}
+
 const char* axis_name(int k) { return k == 0 ? "x" : k == 1 ? "y" : "z"; }
 
 // the unit spin of a freely rotating set's axis (2D: z; 3D: its direction, which set_fixed_motion has
@@ -62,7 +69,120 @@ Vec mass_weighted_sum(const std::vector<double>& inverse_mass, const std::vector
   }
   return sum;
 }
+
+// A driven set in a periodic box (docs/grains.md, "Free sets in periodic boxes"): its bodies wrap one by
+// one, so its centre, its lever arms r = x_i - c and its rotation's pose take each body's offset through
+// the images, along these axes: every periodic axis of a Lees-Edwards box (there y first, through the
+// sheared images), and in a plain periodic box those in a rotating set's plane of rotation (3D: not a
+// periodic coordinate axis it turns about, along which a drum may span the period, as before) or, for a
+// set without rotation, its free periodic axes (its position report only: its bodies all move alike).
+template <int dim, class Motion>
+std::array<bool, dim> image_axes_in(const PeriodicBox<dim>& box, const Motion& m) {
+  std::array<bool, dim> axes{};
+  for (int k = 0; k < dim; ++k) axes[std::size_t(k)] = box.axis[std::size_t(k)];
+  if (box.lees_edwards) return axes;
+  if (m.free_rotation) {
+    if constexpr (dim == 3) {
+      const int k = coordinate_axis(m.rotation_axis.direction);
+      if (k >= 0) axes[std::size_t(k)] = false;
+    }
+    return axes;
+  }
+  for (int k = 0; k < dim; ++k) axes[std::size_t(k)] = axes[std::size_t(k)] && m.free[std::size_t(k)];
+  return axes;
+}
+
+// d moved to its nearest image along `axes` (Lees-Edwards, shift s: through y first, as
+// PeriodicBox::sheared_nearest, the y periods crossed upwards to `image`); d itself where it is nearest
+template <class Box, class Axes, class Vec>
+Vec offset_in(const Box& box, const Axes& axes, double s, Vec d, int& image) {
+  constexpr int dim = int(Vec::SizeAtCompileTime);
+  image = 0;
+  if (box.lees_edwards) {
+    const double ly = box.hi[1] - box.lo[1], half = 0.5 * ly;
+    while (d[1] > half) d[1] -= ly, d[0] -= s, ++image;
+    while (d[1] < -half) d[1] += ly, d[0] += s, --image;
+  }
+  for (int k = 0; k < dim; ++k) {
+    if (!axes[std::size_t(k)] || (box.lees_edwards && k == 1)) continue;
+    const double period = box.hi[k] - box.lo[k], half = 0.5 * period;
+    while (d[k] > half) d[k] -= period;
+    while (d[k] < -half) d[k] += period;
+  }
+  return d;
+}
 }  // namespace
+
+template <int dim>
+std::array<bool, dim> GrainSystem<dim>::set_image_axes(int group) const {
+  const FixedMotion* const m = fixed_motion(group);
+  std::array<bool, dim> none{};
+  return m && periodic_.any() ? image_axes_in(periodic_, *m) : none;
+}
+
+template <int dim>
+typename GrainSystem<dim>::Vec GrainSystem<dim>::through_images(const std::array<bool, dim>& axes, Vec d,
+                                                                int& image) const {
+  image = 0;
+  if (!periodic_.any()) return d;
+  return offset_in(periodic_, axes, periodic_.lees_edwards ? periodic_.shift(boundaries.time) : 0.0, d, image);
+}
+
+// The mass-weighted mean of the members' centres; in a periodic box, where some member's offset from the
+// first (from `near`, a pivot, where given) goes through the images, the first's centre plus the mean of
+// the offsets, moved into the box (Lees-Edwards: through the sheared images; not near a pivot)
+template <int dim>
+typename GrainSystem<dim>::Vec GrainSystem<dim>::set_mass_centre(int group, const std::vector<int>& members,
+                                                                 const Vec* near) const {
+  double mass = 0.0;
+  const Vec mx = mass_weighted_sum(bodies.inverse_mass, bodies.x, members, mass);
+  if (!periodic_.any() || !(mass > 0.0) || members.empty()) return mx / mass;
+  const std::array<bool, dim> axes = set_image_axes(group);
+  const Vec from = near ? *near : bodies.x[std::size_t(members[0])];
+  Vec sum = Vec::Zero();
+  bool through = false;
+  for (const int b : members) {
+    const double im = bodies.inverse_mass[std::size_t(b)];
+    int image = 0;
+    const Vec d = bodies.x[std::size_t(b)] - from, r = through_images(axes, d, image);
+    through = through || r != d;
+    sum += (im > 0.0 ? 1.0 / im : 0.0) * r;
+  }
+  if (!through) return mx / mass;
+  Vec c = from + sum / mass;
+  if (near) return c;
+  if (periodic_.lees_edwards) {
+    int image = 0;
+    return periodic_.sheared_wrapped(c, periodic_.shift(boundaries.time), image);
+  }
+  for (int k = 0; k < dim; ++k)
+    if (axes[std::size_t(k)]) {
+      const double period = periodic_.hi[k] - periodic_.lo[k];
+      while (c[k] >= periodic_.hi[k]) c[k] -= period;
+      while (c[k] < periodic_.lo[k]) c[k] += period;
+    }
+  return c;
+}
+
+// The mass-weighted mean of the members' velocities; in a Lees-Edwards box less each member's image
+// velocity n gamma_dot L_y e_x, n its image relative to the centre (the rigid body's velocity)
+template <int dim>
+typename GrainSystem<dim>::Vec GrainSystem<dim>::set_centre_velocity(const std::vector<int>& members, const Vec& centre,
+                                                                     const std::array<bool, dim>& axes) const {
+  double mass = 0.0;
+  Vec mv = mass_weighted_sum(bodies.inverse_mass, bodies.v, members, mass);
+  if (periodic_.lees_edwards) {
+    double images = 0.0;
+    for (const int b : members) {
+      const double im = bodies.inverse_mass[std::size_t(b)];
+      int image = 0;
+      through_images(axes, Vec(bodies.x[std::size_t(b)] - centre), image);
+      images += (im > 0.0 ? 1.0 / im : 0.0) * image;
+    }
+    if (images != 0.0) mv[0] -= images * periodic_.jump_speed();
+  }
+  return mv / mass;
+}
 
 template <int dim>
 void GrainSystem<dim>::set_fixed_motion(int group, const FixedMotion& motion) {
@@ -119,24 +239,80 @@ void GrainSystem<dim>::set_fixed_motion(int group, const FixedMotion& motion) {
   neighbour_alert_ = -1.0;  // the list's pairs depend on which sets are free (touch_rule): rebuilt
 }
 
+// Sets with free axes or free rotation in a periodic box (docs/grains.md, "Free sets in periodic boxes"):
+// a set moves as one rigid body whose bodies wrap one by one, its offsets taken through the images
+// (image_axes_in). That takes its bodies within half a period of each other along those axes, whatever
+// its pose: refused a set whose members could span half a period or more (a rotating set: twice the
+// largest reach of a member's offset from its centre along the axis as it turns; a translating one in a
+// Lees-Edwards box: its span). In a Lees-Edwards box the set's centre may not cross the y faces (its
+// velocity would jump by gamma_dot L_y): refused a free axis y, and a centre within 1e-6 L_y of a y face
+// (which of its images is the set's would then be a rounding's choice).
 template <int dim>
 void GrainSystem<dim>::check_fixed_motions(const PeriodicBox<dim>& box) const {
+  if (!box.any()) return;
+  const double s = box.lees_edwards ? box.shift(time) : 0.0;
   for (std::size_t g = 0; g < fixed_motion_.size(); ++g) {
-    if (!fixed_motion_set_[g]) continue;
-    for (int k = 0; k < dim; ++k)
-      if (fixed_motion_[g].free[k] && box.axis[k])
-        throw Error(std::string("the set is free along ") + axis_name(k) + ", which is periodic",
-                    "fixed group " + std::to_string(g),
-                    std::string("a set free along a periodic axis is not supported (its bodies wrap one by one): "
-                                "impose its velocity along ") +
-                        axis_name(k) + ", or make the box not periodic along it");
-    if (fixed_motion_[g].free_rotation)
-      for (int k = 0; k < dim; ++k)
-        if (box.axis[k] && (dim == 2 || k != coordinate_axis(fixed_motion_[g].rotation_axis.direction)))
-          throw Error(std::string("the set rotates freely in a plane holding the periodic axis ") + axis_name(k),
-                      "fixed group " + std::to_string(g),
-                      "a freely rotating set in a periodic box is not supported (its bodies wrap one by one): "
-                      "make the box not periodic across its plane of rotation");
+    if (!fixed_motion_set_[g] || !fixed_motion_[g].driven()) continue;
+    const FixedMotion& m = fixed_motion_[g];
+    const std::string where = "fixed group " + std::to_string(g);
+    if (box.lees_edwards && m.free[1])
+      throw Error("the set is free along y, the Lees-Edwards box's gradient axis", where,
+                  "a free set in a Lees-Edwards box may not cross the y faces (its velocity would jump by "
+                  "gamma_dot L_y): impose its velocity along y (remove y from free)");
+    if (!m.free_rotation && !box.lees_edwards) continue;  // translating in a plain box: its bodies move alike
+    const std::vector<int> members = group_members(int(g));
+    if (members.empty()) continue;
+    const std::array<bool, dim> axes = image_axes_in(box, m);
+    int image = 0;
+    const Vec from = bodies.x[std::size_t(members[0])];
+    std::vector<Vec> r;
+    Vec mean = Vec::Zero();
+    double mass = 0.0;
+    for (const int b : members) {
+      r.push_back(offset_in(box, axes, s, Vec(bodies.x[std::size_t(b)] - from), image));
+      const double im = bodies.inverse_mass[std::size_t(b)], mb = im > 0.0 ? 1.0 / im : 0.0;
+      mean += mb * r.back();
+      mass += mb;
+    }
+    if (mass > 0.0) mean /= mass;
+    Vec centre = from + mean;  // the mass centre (set_mass_centre)
+    if (m.has_pivot) {
+      centre = m.pivot;
+      const Vec to_first = offset_in(box, axes, s, Vec(from - m.pivot), image);
+      for (Vec& x : r) x += to_first;
+    } else {
+      for (Vec& x : r) x -= mean;
+    }
+    const Spin n = m.free_rotation ? Spin(rotation_axis_of(m)) : Spin(Spin::Zero());
+    for (int k = 0; k < dim; ++k) {
+      if (!axes[std::size_t(k)]) continue;
+      double reach = 0.0, lo = 0.0, hi = 0.0;
+      for (const Vec& x : r) {
+        lo = std::min(lo, x[k]), hi = std::max(hi, x[k]);
+        if (!m.free_rotation) continue;
+        double along = 0.0, nk = 0.0;  // |r.n| |n_k| + |r_perp| (1 - n_k^2)^(1/2): the most x_k reaches as it turns
+        if constexpr (dim == 3) along = x.dot(n), nk = n[k];
+        const double perp = std::sqrt(std::max(0.0, x.squaredNorm() - along * along));
+        reach = std::max(reach, std::abs(along) * std::abs(nk) + perp * std::sqrt(std::max(0.0, 1.0 - nk * nk)));
+      }
+      const double span = m.free_rotation ? 2.0 * reach : hi - lo, half = 0.5 * (box.hi[k] - box.lo[k]);
+      if (!(span < half))
+        throw Error(std::string("the set's bodies span up to ") + metres(span) + " along the periodic axis " +
+                        axis_name(k) + ", not less than half its period (" + metres(half) + ")",
+                    where,
+                    "a free set in a periodic box is found through the minimum image (its bodies wrap one by one): "
+                    "widen the periodic span to more than twice the set's span, or make the box not periodic "
+                    "along " + std::string(axis_name(k)));
+    }
+    if (box.lees_edwards) {
+      if (!m.has_pivot) centre = box.sheared_wrapped(centre, s, image);
+      const double ly = box.hi[1] - box.lo[1], margin = std::min(centre[1] - box.lo[1], box.hi[1] - centre[1]);
+      if (!(margin >= 1e-6 * ly))
+        throw Error("the set's centre is at y = " + std::to_string(centre[1]) + " m, within 1e-6 L_y of a y face",
+                    where,
+                    "a free set's centre in a Lees-Edwards box may not lie on a y face (which image is the set "
+                    "would be a rounding's choice): move the set off the face");
+    }
   }
 }
 
@@ -178,15 +354,6 @@ std::vector<unsigned char> GrainSystem<dim>::driven_bodies() const {
   }
   return driven;
 }
-
-namespace {
-// A length as short text (0.000123 m, 1.23e-05 m: 3 digits).
-std::string metres(double x) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.3g m", x);
-  return text;
-}
-}  // namespace
 
 // Initial overlaps of the free (driven) sets with what they touch (touch_rule): the walls and the bodies
 // of the other fixed sets. validate's pair sweep leaves out every pair of fixed bodies (those of sets with
@@ -257,13 +424,43 @@ typename GrainSystem<dim>::Vec GrainSystem<dim>::fixed_set_position(int group) c
   const FixedMotion* const m = fixed_motion(group);
   if (m && m->free_rotation) {  // the centre of mass (the velocity's point: fixed_set_velocity)
     double mass = 0.0;
-    const Vec mx = mass_weighted_sum(bodies.inverse_mass, bodies.x, group_members(group), mass);
-    if (mass > 0.0) return Vec(mx / mass);
+    const std::vector<int> members = group_members(group);
+    const Vec mx = mass_weighted_sum(bodies.inverse_mass, bodies.x, members, mass);
+    if (mass > 0.0) return periodic_.any() ? set_mass_centre(group, members, nullptr) : Vec(mx / mass);
   }
   Vec sum = Vec::Zero();
   int n = 0;
   for (std::size_t b = 0; b < bodies.size(); ++b)
     if (bodies.fixed[b] == group + 1) sum += bodies.x[b], ++n;
+  if (m && m->driven() && periodic_.any() && n > 0) {
+    // a free set in a periodic box: the mean of its bodies' offsets through the images from its first
+    // (the set's bodies within half a period of it: its span, check_fixed_motions), moved into the box
+    const std::array<bool, dim> axes = set_image_axes(group);
+    const std::vector<int> members = group_members(group);
+    const Vec from = bodies.x[std::size_t(members[0])];
+    Vec offsets = Vec::Zero();
+    bool through = false;
+    for (const int b : members) {
+      int image = 0;
+      const Vec d = bodies.x[std::size_t(b)] - from, r = through_images(axes, d, image);
+      through = through || r != d;
+      offsets += r;
+    }
+    if (through) {
+      Vec c = from + offsets / n;
+      if (periodic_.lees_edwards) {
+        int image = 0;
+        return periodic_.sheared_wrapped(c, periodic_.shift(boundaries.time), image);
+      }
+      for (int k = 0; k < dim; ++k)
+        if (axes[std::size_t(k)]) {
+          const double period = periodic_.hi[k] - periodic_.lo[k];
+          while (c[k] >= periodic_.hi[k]) c[k] -= period;
+          while (c[k] < periodic_.lo[k]) c[k] += period;
+        }
+      return c;
+    }
+  }
   return n > 0 ? Vec(sum / n) : Vec::Zero();
 }
 
@@ -272,12 +469,24 @@ typename GrainSystem<dim>::Vec GrainSystem<dim>::fixed_set_velocity(int group) c
   const FixedMotion* const m = fixed_motion(group);
   if (m && m->free_rotation && !m->has_pivot) {  // the centre of mass's: the mass-weighted mean
     double mass = 0.0;
-    const Vec mv = mass_weighted_sum(bodies.inverse_mass, bodies.v, group_members(group), mass);
+    const std::vector<int> members = group_members(group);
+    const Vec mv = mass_weighted_sum(bodies.inverse_mass, bodies.v, members, mass);
+    if (mass > 0.0 && periodic_.lees_edwards)  // (less the members' image velocities)
+      return set_centre_velocity(members, set_mass_centre(group, members, nullptr), set_image_axes(group));
     return mass > 0.0 ? Vec(mv / mass) : Vec::Zero();
   }
   if (m && m->has_pivot) return Vec::Zero();
   for (std::size_t b = 0; b < bodies.size(); ++b)
-    if (bodies.fixed[b] == group + 1) return bodies.v[b];
+    if (bodies.fixed[b] == group + 1) {
+      Vec v = bodies.v[b];
+      if (m && m->driven() && periodic_.lees_edwards) {  // the set's: its first body's less its image velocity
+        int image = 0;
+        through_images(set_image_axes(group), Vec(bodies.x[b] - set_mass_centre(group, group_members(group), nullptr)),
+                       image);
+        v[0] -= image * periodic_.jump_speed();
+      }
+      return v;
+    }
   return Vec::Zero();
 }
 
@@ -423,12 +632,16 @@ typename GrainSystem<dim>::RotationMeasure GrainSystem<dim>::measure_rotating_se
                 "a freely rotating set needs grains with a density");
   RotationMeasure out;
   out.mass_centre = mx / mass;
+  if (periodic_.any())  // through the images (near a pivot: the mass centre's image about it)
+    out.mass_centre = set_mass_centre(d.group, d.members, m.has_pivot ? &m.pivot : nullptr);
   out.centre = m.has_pivot ? m.pivot : out.mass_centre;
+  const std::array<bool, dim> axes = set_image_axes(d.group);
   double inertia = 0.0, lever = 0.0;
   for (const int b : d.members) {
     const std::size_t i = std::size_t(b);
     const double mb = bodies.inverse_mass[i] > 0.0 ? 1.0 / bodies.inverse_mass[i] : 0.0;
-    const Vec r = bodies.x[i] - out.centre;
+    int image = 0;
+    const Vec r = through_images(axes, Vec(bodies.x[i] - out.centre), image);
     double own = 0.0, r_perp2 = 0.0;
     if constexpr (dim == 2) {
       own = bodies.inverse_inertia[i][0] > 0.0 ? 1.0 / bodies.inverse_inertia[i][0] : 0.0;
@@ -479,10 +692,7 @@ double GrainSystem<dim>::fixed_motion_speed(double dt) const {
       const bool moves = m.start < t + dt && m.end > t;
       const RotationMeasure n = measure_rotating_set(set);
       Vec vc = Vec::Zero();
-      if (!m.has_pivot) {
-        double mass = 0.0;
-        vc = mass_weighted_sum(bodies.inverse_mass, bodies.v, set.members, mass) / mass;
-      }
+      if (!m.has_pivot) vc = set_centre_velocity(set.members, n.centre, set_image_axes(set.group));
       const double arm = (n.mass_centre - n.centre).norm();
       const double torque = std::abs(m.torque) + std::abs(driven_torque(set)) +
                             arm * (gravity.norm() / set.inverse_mass + m.load.norm()) * (m.has_pivot ? 1.0 : 0.0);
@@ -551,9 +761,24 @@ void GrainSystem<dim>::begin_fixed_motions(double h) {
     bodies.v[b] = fraction * m.velocity;
     bodies.omega[b] = fraction * m.angular_velocity;
   }
+  // a Lees-Edwards box: each member's image n about its set's centre, its stored centre n y-periods above
+  // the rigid body's, whose velocity it has plus n gamma_dot L_y e_x (wrap_positions' rule)
+  const bool lees = periodic_.lees_edwards && !driven_sets_.empty();
+  if (lees) member_image_.assign(bodies.size(), 0);
+  const double jump = lees ? periodic_.jump_speed() : 0.0;
   for (DrivenSet& d : driven_sets_) {
     const FixedMotion& m = fixed_motion_[std::size_t(d.group)];
     const Vec load = driven_load(d);
+    const std::array<bool, dim> axes = set_image_axes(d.group);
+    if (lees) {
+      if (!d.rotates) d.centre = set_mass_centre(d.group, d.members, nullptr);
+      else d.take(measure_rotating_set(d));
+      for (const int b : d.members) {
+        int image = 0;
+        through_images(axes, Vec(bodies.x[std::size_t(b)] - d.centre), image);
+        member_image_[std::size_t(b)] = image;
+      }
+    }
     if (d.rotates) {
       // the centre's velocity (the mass-weighted mean of the bodies', which is v_c for a set moving
       // rigidly and the common velocity of a set just built; a pivot's: 0) and the angular velocity
@@ -563,10 +788,7 @@ void GrainSystem<dim>::begin_fixed_motions(double h) {
       d.take(measure_rotating_set(d));
       d.inverse_inertia = driven_inverse_inertia(d);  // the fluid's implicit rotational drag, if any
       Vec vc = Vec::Zero();
-      if (!m.has_pivot) {
-        double mass = 0.0;
-        vc = mass_weighted_sum(bodies.inverse_mass, bodies.v, d.members, mass) / mass;
-      }
+      if (!m.has_pivot) vc = set_centre_velocity(d.members, d.centre, axes);
       for (int k = 0; k < dim; ++k)
         vc[k] = m.free[k] ? vc[k] + h * (gravity[k] + d.inverse_mass * m.load[k]) : fraction_of(m) * m.velocity[k];
       double torque = m.torque + driven_torque(d);
@@ -608,8 +830,7 @@ void GrainSystem<dim>::begin_fixed_motions(double h) {
         const double inertia = 1.0 / d.inverse_inertia - cross.dot(d.tilt);  // J'
         const Vec f = (h * (gravity / d.inverse_mass + load)).cwiseProduct(d.free_mask);
         const double dw = (h * (m.torque + driven_torque(d)) - d.tilt.dot(f)) / inertia;
-        double mass = 0.0;  // v_c at the sub-step's start, as above (no pivot with free axes)
-        vc = mass_weighted_sum(bodies.inverse_mass, bodies.v, d.members, mass) / mass;
+        vc = set_centre_velocity(d.members, d.centre, axes);  // v_c at the sub-step's start, as above (no pivot)
         for (int k = 0; k < dim; ++k)
           vc[k] = m.free[k] ? vc[k] + inverse_mass * f[k] - dw * d.tilt[k] : fraction_of(m) * m.velocity[k];
         w = bodies.omega[rep].dot(d.axis) + dw;
@@ -620,16 +841,20 @@ void GrainSystem<dim>::begin_fixed_motions(double h) {
       const Spin ws = w * d.axis;
       d.centre_velocity = vc;
       for (const int b : d.members) {
-        bodies.v[std::size_t(b)] = vc + D::spin_cross(ws, Vec(bodies.x[std::size_t(b)] - d.centre));
+        int image = 0;
+        bodies.v[std::size_t(b)] = vc + D::spin_cross(ws, through_images(axes, Vec(bodies.x[std::size_t(b)] - d.centre), image));
+        if (image != 0) bodies.v[std::size_t(b)][0] += image * jump;
         bodies.omega[std::size_t(b)] = ws;
       }
       continue;
     }
     Vec v = bodies.v[std::size_t(d.members[0])];
+    if (lees) v[0] -= member_image_[std::size_t(d.members[0])] * jump;  // the set's velocity
     for (int k = 0; k < dim; ++k)
       v[k] = m.free[k] ? v[k] + h * (gravity[k] + d.inverse_mass * load[k]) : fraction_of(m) * m.velocity[k];
     for (const int b : d.members) {
       bodies.v[std::size_t(b)] = v;
+      if (lees && member_image_[std::size_t(b)] != 0) bodies.v[std::size_t(b)][0] += member_image_[std::size_t(b)] * jump;
       bodies.omega[std::size_t(b)] = Spin::Zero();
     }
   }
@@ -703,13 +928,24 @@ void GrainSystem<dim>::setup_driven_contacts() {
     SweepContact& k = sweep_[c];
     const typename ContactSet<dim>::Frame& f = k.frame;
     typename ContactSet<dim>::Frame w;
+    // (in a periodic box the body's offset from the centre through the images; in a Lees-Edwards box the
+    // set's body in the sweeps moves as the rigid body, its member n y-periods above it n gamma_dot L_y
+    // faster: the contact's jump, the velocity of b's image relative to a, gets n_b - n_a of it)
+    if (periodic_.lees_edwards)
+      lees_jump_[c] += (hd.b >= 0 ? member_image_[std::size_t(hd.b)] : 0) * periodic_.jump_speed() -
+                       member_image_[std::size_t(hd.a)] * periodic_.jump_speed();
+    int image = 0;
     if (d.rotates) {  // the lever arm from the set's centre to the contact point
       Vec& r = on_a ? k.ra : k.rb;
-      r += bodies.x[std::size_t(on_a ? hd.a : hd.b)] - d.centre;
+      const int body = on_a ? hd.a : hd.b;
+      r += periodic_.any() ? through_images(set_image_axes(d.group), Vec(bodies.x[std::size_t(body)] - d.centre), image)
+                           : Vec(bodies.x[std::size_t(body)] - d.centre);
       if (d.tilt != Vec::Zero()) r -= d.shift;  // from the point where the set's A is block diagonal
     }
     if (e_set && e_set->rotates) {  // the other set's lever arm, likewise (a wheel's from its c + shift)
-      k.rb += bodies.x[std::size_t(hd.b)] - e_set->centre;
+      k.rb += periodic_.any()
+                  ? through_images(set_image_axes(e_set->group), Vec(bodies.x[std::size_t(hd.b)] - e_set->centre), image)
+                  : Vec(bodies.x[std::size_t(hd.b)] - e_set->centre);
       if (e_set->tilt != Vec::Zero()) k.rb -= e_set->shift;
     }
     for (int l = 0; l < dim; ++l) {
@@ -755,13 +991,21 @@ void GrainSystem<dim>::finish_driven_sets() {
     if (d.rotates) {  // v_i = v_c + w x (x_i - c), w_i = w
       const Spin w = bodies.omega[std::size_t(d.members[0])];
       d.centre_velocity = d.tilt != Vec::Zero() ? Vec(v - w.dot(d.axis) * d.tilt) : v;  // v_c = v' - w t
+      const std::array<bool, dim> axes = set_image_axes(d.group);
       for (const int b : d.members) {
-        bodies.v[std::size_t(b)] = d.centre_velocity + D::spin_cross(w, Vec(bodies.x[std::size_t(b)] - d.centre));
+        int image = 0;  // (a member n y-periods above the rigid body's: n gamma_dot L_y faster, begin_fixed_motions)
+        bodies.v[std::size_t(b)] =
+            d.centre_velocity + D::spin_cross(w, through_images(axes, Vec(bodies.x[std::size_t(b)] - d.centre), image));
+        if (image != 0) bodies.v[std::size_t(b)][0] += image * periodic_.jump_speed();
         bodies.omega[std::size_t(b)] = w;
       }
       continue;
     }
-    for (const int b : d.members) bodies.v[std::size_t(b)] = v;
+    for (const int b : d.members) {
+      bodies.v[std::size_t(b)] = v;
+      if (periodic_.lees_edwards && member_image_[std::size_t(b)] != 0)
+        bodies.v[std::size_t(b)][0] += member_image_[std::size_t(b)] * periodic_.jump_speed();
+    }
   }
 }
 
@@ -792,8 +1036,21 @@ bool GrainSystem<dim>::move_rotating_sets(double h) {
       rotation = Eigen::AngleAxisd(angle, d.axis).toRotationMatrix();
     const Vec shift = d.centre + h * d.centre_velocity;
     d.moved.resize(d.members.size());
-    for (std::size_t i = 0; i < d.members.size(); ++i)
-      d.moved[i] = shift + rotation * Vec(bodies.x[std::size_t(d.members[i])] - d.centre);
+    const std::array<bool, dim> axes = set_image_axes(d.group);
+    for (std::size_t i = 0; i < d.members.size(); ++i) {
+      const Vec x = bodies.x[std::size_t(d.members[i])], raw = x - d.centre;
+      int image = 0;
+      const Vec r = through_images(axes, raw, image);
+      if (r == raw) {
+        d.moved[i] = shift + rotation * raw;
+        continue;
+      }
+      // a body whose offset goes through the images (a periodic box) stays where it is stored, its image
+      // moved as the rigid body's: by h v_c + (R - 1) r, and in a Lees-Edwards box n gamma_dot L_y h along x,
+      // its image n periods up (its shift s grows by that over the sub-step)
+      d.moved[i] = x + (h * d.centre_velocity + (rotation * r - r));
+      if (image != 0) d.moved[i][0] += image * periodic_.jump_speed() * h;
+    }
   }
   return any;
 }
@@ -804,10 +1061,17 @@ void GrainSystem<dim>::place_rotating_sets(double h) {
   for (DrivenSet& d : driven_sets_) {
     if (!d.rotates) continue;
     d.centre += h * d.centre_velocity;
+    const std::array<bool, dim> axes = set_image_axes(d.group);
+    // (through the images as move_rotating_sets, at the sub-step's end: its shift s(t + h))
+    const double s = periodic_.lees_edwards ? periodic_.shift(boundaries.time + h) : 0.0;
     for (std::size_t i = 0; i < d.members.size(); ++i) {
       const std::size_t b = std::size_t(d.members[i]);
       bodies.x[b] = d.moved[i];
-      bodies.v[b] = d.centre_velocity + D::spin_cross(bodies.omega[b], Vec(d.moved[i] - d.centre));
+      int image = 0;
+      bodies.v[b] = d.centre_velocity +
+                    D::spin_cross(bodies.omega[b], periodic_.any() ? offset_in(periodic_, axes, s, Vec(d.moved[i] - d.centre), image)
+                                                                   : Vec(d.moved[i] - d.centre));
+      if (image != 0) bodies.v[b][0] += image * periodic_.jump_speed();
     }
   }
 }

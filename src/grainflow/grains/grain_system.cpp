@@ -934,11 +934,14 @@ void GrainSystem<dim>::check_lees_edwards(const PeriodicBox<dim>& box) const {
   // up at X + n (L_y e_y + s e_x) with V + n gamma_dot L_y e_x: the narrow phase's image and the sweeps'
   // jump). Their centres are not wrapped across y (wrap_positions would change an imposed velocity), so
   // a fixed body stays within the y span: no velocity along y, its centre in [lo_y, hi_y). Free sets
-  // (free axes, free rotation) are refused by check_fixed_motions (every axis is periodic here).
+  // (free axes, free rotation) move as rigid bodies whose members wrap one by one (fixed_sets.cpp): a
+  // member's velocity is the rigid motion's at its offset from the set's centre (a rotating set's has a y
+  // component), the centre's along y 0 (check_fixed_motions refuses a free axis y).
   static const char* y_face = "a fixed body in a Lees-Edwards box may not cross the y faces";
   for (std::size_t b = 0; b < bodies.size(); ++b) {
     if (!bodies.fixed[b]) continue;
-    if (bodies.v[b][1] != 0.0)
+    const FixedMotion* const m = fixed_motion(int(bodies.fixed[b]) - 1);
+    if (bodies.v[b][1] != 0.0 && !(m && m->driven()))
       throw Error("body " + std::to_string(b) + " is fixed with a velocity along y (" + std::to_string(bodies.v[b][1]) +
                       " m/s)",
                   where, std::string(y_face) + ": give it a velocity along x (or z) only");

@@ -647,6 +647,15 @@ class GrainSystem {
   };
   std::vector<DrivenSet> driven_sets_;
   std::vector<int> driven_of_body_;  // index in driven_sets_, -1
+  // Driven sets in a periodic box (fixed_sets.cpp): the axes along which a set's offsets go through the
+  // images, an offset through them (Lees-Edwards: through y first, the image count n to `image`), a
+  // set's mass centre so found, and per body the image n of a driven set's member, its stored centre
+  // being n y-periods above the rigid body's (0 elsewhere; begin_fixed_motions)
+  std::array<bool, dim> set_image_axes(int group) const;
+  Vec through_images(const std::array<bool, dim>& axes, Vec d, int& image) const;
+  Vec set_mass_centre(int group, const std::vector<int>& members, const Vec* near) const;
+  Vec set_centre_velocity(const std::vector<int>& members, const Vec& centre, const std::array<bool, dim>& axes) const;
+  std::vector<int> member_image_;
   std::vector<Vec> driven_mask_;
   void update_driven_sets();            // driven_sets_ from fixed_motion_ and bodies.fixed
   void check_fixed_motions(const PeriodicBox<dim>& box) const;

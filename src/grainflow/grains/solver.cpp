@@ -255,6 +255,9 @@ StepReport GrainSystem<dim>::step(double dt) {
   fixed_impulse_.assign(static_cast<std::size_t>(n_fixed), Vec::Zero());
   fixed_angular_impulse_.assign(static_cast<std::size_t>(n_fixed), Spin::Zero());
 
+  // the walls' clock at the step's start for the sub-step rule too (fixed_motion_speed's windows, a free
+  // set's images: the shift s(t)); after a load it was not restored (not in the checkpoint)
+  boundaries.time = time;
   int n = parameters.min_substeps;
   if (!particles.radius.empty()) {
     const double v_grains = std::max(max_grain_speed(), fixed_motion_speed(dt)) + gravity.norm() * dt;

@@ -431,6 +431,19 @@ void set_periodic(const Case& c, const grains::PeriodicBox<dim>& box, grains::Gr
   try {
     system.set_periodic(box);
   } catch (const Error& e) {
+    // a free set the box does not take (GrainSystem::check_fixed_motions): its grain set's key
+    const std::string group = "fixed group ";
+    const std::vector<std::string> tags = c.fixed_tags();
+    if (e.where().rfind(group, 0) == 0) {
+      const std::size_t g = std::size_t(std::stoul(e.where().substr(group.size())));
+      for (std::size_t i = 0; i < c.grains.size(); ++i)
+        if (c.grains[i].fixed && g < tags.size() && c.fixed_set_tag(i) == tags[g])
+          throw Error(e.message(),
+                      c.source + ": grains[" + std::to_string(i) + "]" +
+                          (!c.grains[i].free.empty() ? ".free" : c.grains[i].free_rotation ? ".free_rotation" : "") +
+                          " (with key periodic)",
+                      e.hint());
+    }
     throw Error(e.message(), c.source + ": " + e.where() + " (key periodic)", e.hint());
   }
   // The minimum image's period length, checked by the first list build too: here `check` sees it.

@@ -430,19 +430,18 @@ void Case::validate() const {
            "is given with walls ([[boundaries]]): walls sliding with the sheared images are not supported",
            "remove the boundaries: the sheared images across the y faces drive the flow (an obstacle can be a "
            "fixed grain set)");
-    // Fixed sets are met through the sheared images (GrainSystem::check_lees_edwards); they may not cross
-    // the y faces, and free sets are refused in a box periodic along every axis (check_fixed_motions).
+    // Fixed sets are met through the sheared images (GrainSystem::check_lees_edwards); their centres may
+    // not cross the y faces: a free set (free axes x/z, free rotation) moves as a rigid body whose grains
+    // wrap one by one, its centre's velocity along y imposed (GrainSystem::check_fixed_motions).
     for (std::size_t i = 0; i < grains.size(); ++i) {
       if (!grains[i].fixed) continue;
       const std::string set = "grains[" + std::to_string(i) + "]";
-      if (!grains[i].free.empty())
-        fail(*this, set + ".free",
-             "is given with periodic.shear_rate: a free set is not supported in a Lees-Edwards box",
-             "impose the set's velocity (remove free)");
-      if (grains[i].free_rotation)
-        fail(*this, set + ".free_rotation",
-             "is given with periodic.shear_rate: a freely rotating set is not supported in a Lees-Edwards box",
-             "impose the set's angular velocity (remove free_rotation)");
+      for (const auto& a : grains[i].free)
+        if (a == "y")
+          fail(*this, set + ".free",
+               "= \"y\" is given with periodic.shear_rate: a set free along the gradient axis y is not supported "
+               "in a Lees-Edwards box (its centre would cross the y faces, its velocity jumping by shear_rate L_y)",
+               "impose the set's velocity along y (remove y from free)");
       if (grains[i].velocity.size() > 1 && grains[i].velocity[1] != 0.0)
         fail(*this, set + ".velocity",
              "has a y component with periodic.shear_rate: a fixed set in a Lees-Edwards box may not cross the y faces",
@@ -573,13 +572,14 @@ void Case::validate() const {
               fail(*this, k + "velocity", "is not 0 on a set turning about a pivot",
                    "a pivot (a hinge) does not move: remove velocity");
         const char* plane[] = {"x", "y", "z"};
-        for (int a = 0; a < int(d); ++a)
-          if ((dim == 2 || a != axis) &&
+        for (int a = 0; a < int(d); ++a)  // (dry: the grains' images, GrainSystem::check_fixed_motions)
+          if (fluid.enabled() && (dim == 2 || a != axis) &&
               ((a == 0 && !periodic.x.empty()) || (a == 1 && !periodic.y.empty()) || (a == 2 && !periodic.z.empty())))
             fail(*this, k + "free_rotation", std::string("is given in a box periodic along ") + plane[a] +
-                                                 ", in the set's plane of rotation",
-                 "a freely rotating set in a periodic box is not supported (its grains wrap one by one): make the "
-                 "box not periodic across the plane of rotation");
+                                                 ", in the set's plane of rotation, with a fluid",
+                 "a freely rotating set in a periodic box with a fluid is not supported (the fluid's torque on "
+                 "it takes its grains' offsets without the images): make the box not periodic across the plane "
+                 "of rotation");
         if (fluid.enabled() && !g.free.empty()) {  // a wheel in a fluid (GrainSystem::begin_fixed_motions)
           bool along_free = false, along_imposed = false;
           static const char* names[] = {"x", "y", "z"};
@@ -606,11 +606,11 @@ void Case::validate() const {
           return (a == "x" && !periodic.x.empty()) || (a == "y" && !periodic.y.empty()) ||
                  (a == "z" && !periodic.z.empty());
         };
-        for (const auto& a : g.free)
-          if (periodic_axis(a))
-            fail(*this, k + "free", "= \"" + a + "\" is a periodic axis ([periodic] " + a + ")",
-                 "a set free along a periodic axis is not supported (its grains wrap one by one): impose its "
-                 "velocity along " + a + " (remove it from free), or make the box not periodic along it");
+        for (const auto& a : g.free)  // (dry: the set moves as one body, its grains wrap one by one)
+          if (fluid.enabled() && periodic_axis(a))
+            fail(*this, k + "free", "= \"" + a + "\" is a periodic axis ([periodic] " + a + "), with a fluid",
+                 "a set free along a periodic axis with a fluid is not supported: impose its velocity along " + a +
+                     " (remove it from free), or make the box not periodic along it");
         for (std::size_t j = 0; j < grains.size(); ++j)
           if (j != i && grains[j].fixed && fixed_set_tag(j) == fixed_set_tag(i))
             fail(*this, k + "tag", "= \"" + fixed_set_tag(i) + "\" is also grains[" + std::to_string(j) +
