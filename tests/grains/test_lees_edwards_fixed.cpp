@@ -28,7 +28,10 @@
 //   whose motion starts within the step; a fixed grain moving along x is met through a rebuilt list
 //   (the staleness test counts its displacement). (Session 21 review.)
 // - Refused: a fixed body moving along y, a fixed body whose centre is outside the y span, a fixed
-//   group whose motion has a y velocity, a free set; walls still.
+//   group whose motion has a y velocity, a set free along y (free sets along x/z and rotating ones:
+//   test_free_set_periodic.cpp); walls still.
+// - A fixed two-sphere cluster spinning at 100 rad/s across the top face in place of the belt (session 22):
+//   the momentum balance, the list at every sub-step and the restart as above.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -289,9 +292,14 @@ void expect_inelastic_impact_with_the_image() {
 }
 
 // A sheared box (on the affine field plus random velocities) with fixed bodies: an intruder of 2.5 r
-// at the middle (group 0), and kinematic grains near the bottom face moving along x (group 1)
+// at the middle (group 0), and kinematic grains near the bottom face moving along x (group 1); or, with
+// `cluster` (session 22), in their place a fixed two-sphere cluster spinning at 100 rad/s about z whose
+// members cross the top face (group 1). (Not both: through the y faces the belt's images pass 2.35 mm from
+// the cluster's centre, too close for a free grain between them, which the two imposed motions then
+// pinch: an infeasible contact problem, the solve not converging; session 21's attempt, traced.)
 template <int dim>
-GrainSystem<dim> box_with_intruders(const VecOf<dim>& lengths, double gamma_dot, double vy, std::uint32_t seed) {
+GrainSystem<dim> box_with_intruders(const VecOf<dim>& lengths, double gamma_dot, double vy, std::uint32_t seed,
+                                    bool cluster = false) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> radius(0.9e-3, 1.05e-3), speed(-0.05, 0.05), jitter(-0.1e-3, 0.1e-3);
   const double a = 2.5e-3, y_mid = 0.5 * lengths[1];
@@ -309,7 +317,15 @@ GrainSystem<dim> box_with_intruders(const VecOf<dim>& lengths, double gamma_dot,
         const VecOf<dim> x =
             vec<dim>((i + 0.5) * a + jitter(rng), (j + 0.5) * a + jitter(rng), (k + 0.5) * a + jitter(rng));
         if ((x - centre).norm() < r_intruder + 1.3e-3) continue;
-        const bool kinematic = j == 0 && (i + k) % 4 == 1;
+        if (cluster && j == n[1] - 1 && i == 1 && k == 0) {  // the spinning cluster, its members crossing the top face
+          const VecOf<dim> c = vec<dim>(x[0], lengths[1] - 1.0e-3, x[dim - 1]), off = vec<dim>(0.55e-3, 0.0, 0.0);
+          const int b = sys.add_cluster({VecOf<dim>(c - off), VecOf<dim>(c + off)}, {0.5e-3, 0.5e-3}, 2500, 0);
+          sys.bodies.omega[std::size_t(b)].setZero();
+          sys.bodies.omega[std::size_t(b)][dim == 2 ? 0 : 2] = 100.0;  // [rad/s] about z
+          sys.set_fixed_group(b, 1);
+          continue;
+        }
+        const bool kinematic = !cluster && j == 0 && (i + k) % 4 == 1;
         VecOf<dim> v = VecOf<dim>::Zero();
         if (kinematic) {
           v[0] = 0.2 * gamma_dot * lengths[1];
@@ -325,9 +341,9 @@ GrainSystem<dim> box_with_intruders(const VecOf<dim>& lengths, double gamma_dot,
 }
 
 template <int dim>
-void expect_momentum_balance(const VecOf<dim>& lengths) {
+void expect_momentum_balance(const VecOf<dim>& lengths, bool cluster = false) {
   const double gamma_dot = 20.0, ly = lengths[1], jump = gamma_dot * ly, dt = 1e-3;
-  GrainSystem<dim> sys = box_with_intruders<dim>(lengths, gamma_dot, 0.0, 5);
+  GrainSystem<dim> sys = box_with_intruders<dim>(lengths, gamma_dot, 0.0, 5, cluster);
   sys.set_periodic(sheared_box<dim>(lengths, gamma_dot));
   auto momentum = [&] {
     VecOf<dim> q = VecOf<dim>::Zero();
@@ -367,9 +383,11 @@ void expect_momentum_balance(const VecOf<dim>& lengths) {
           fixed && std::abs(sys.particle_position(cs.particle[c])[1] - sys.particle_position(cs.other[c])[1]) > ly / 2;
     }
   }
-  EXPECT_GT(wraps, 10);
-  EXPECT_GT(on_intruder, 10);   // active contacts at the steps' last sub-steps: 23 (2D), 53 (3D)
-  EXPECT_GT(through_image, 5);  // with a fixed body through the images: 6 (2D), 17 (3D)
+  // (coverage; with the cluster in place of the belt: 7 / 36 wraps, 10 / 17 contacts on the intruder, 1 / 1
+  // through the images, 2D / 3D)
+  EXPECT_GT(wraps, cluster ? 5 : 10);
+  EXPECT_GT(on_intruder, cluster ? 5 : 10);   // active contacts at the steps' last sub-steps: 23 (2D), 53 (3D)
+  EXPECT_GT(through_image, cluster ? 0 : 5);  // with a fixed body through the images: 6 (2D), 17 (3D)
   EXPECT_GT(force_on_intruder, 0.0);
   std::printf(
       "[ fixed    ] %dD: %d wraps, %d active contacts on the intruder, %d with a fixed body through the images\n", dim,
@@ -377,9 +395,9 @@ void expect_momentum_balance(const VecOf<dim>& lengths) {
 }
 
 template <int dim>
-void expect_list_exact_at_every_substep(const VecOf<dim>& lengths, int n_steps) {
+void expect_list_exact_at_every_substep(const VecOf<dim>& lengths, int n_steps, bool cluster = false) {
   const double gamma_dot = 60.0, h = 2e-5;
-  GrainSystem<dim> sys = box_with_intruders<dim>(lengths, gamma_dot, 0.15, 7);
+  GrainSystem<dim> sys = box_with_intruders<dim>(lengths, gamma_dot, 0.15, 7, cluster);
   sys.set_friction(0, 0, 0.3);
   const PeriodicBox<dim> box = sheared_box<dim>(lengths, gamma_dot);
   sys.set_periodic(box);
@@ -409,7 +427,7 @@ void expect_list_exact_at_every_substep(const VecOf<dim>& lengths, int n_steps) 
       n_crossings += std::abs(sys.particle_position(int(p))[1] - x[p][1]) > lengths[1] / 2;
   }
   EXPECT_GT(n_contacts, 5 * n_steps);
-  EXPECT_GT(n_fixed_across, n_steps / 10);
+  EXPECT_GT(n_fixed_across, cluster ? 0 : n_steps / 10);
   EXPECT_GT(n_crossings, 5);
   EXPECT_LT(sys.n_neighbour_builds(), n_steps / 4);
   std::printf(
@@ -421,10 +439,10 @@ void expect_list_exact_at_every_substep(const VecOf<dim>& lengths, int n_steps) 
 // steps, saved, loaded into a fresh system (the box set again: not in checkpoints) and both run 150 more:
 // the same state byte for byte (save()), y crossings before and after the checkpoint.
 template <int dim>
-void expect_restart_bit_for_bit(const VecOf<dim>& lengths) {
+void expect_restart_bit_for_bit(const VecOf<dim>& lengths, bool cluster = false) {
   const double gamma_dot = 30.0, dt = 2e-4;
   const PeriodicBox<dim> box = sheared_box<dim>(lengths, gamma_dot);
-  GrainSystem<dim> first = box_with_intruders<dim>(lengths, gamma_dot, 0.15, 9);
+  GrainSystem<dim> first = box_with_intruders<dim>(lengths, gamma_dot, 0.15, 9, cluster);
   first.set_periodic(box);
   int crossings = 0;
   auto step = [&](GrainSystem<dim>& s, bool count) {
@@ -506,6 +524,32 @@ TEST(LeesEdwardsFixed, RestartIsBitForBitAcrossYFaceCrossings2D) { expect_restar
 
 TEST(LeesEdwardsFixed, RestartIsBitForBitAcrossYFaceCrossings3D) {
   expect_restart_bit_for_bit<3>(Vec3(0.02, 0.015, 0.0125));
+}
+
+// The same with a fixed cluster spinning at 100 rad/s across the top face in place of the belt (session 22;
+// its members met through their images: the momentum to 1e-12, the list at every sub-step, the restart)
+TEST(LeesEdwardsFixed, ForceOnASpinningClusterAcrossTheTopFaceBalancesTheBoxsMomentum2D) {
+  expect_momentum_balance<2>(Vec2(0.03, 0.02), true);
+}
+
+TEST(LeesEdwardsFixed, ForceOnASpinningClusterAcrossTheTopFaceBalancesTheBoxsMomentum3D) {
+  expect_momentum_balance<3>(Vec3(0.02, 0.015, 0.0125), true);
+}
+
+TEST(LeesEdwardsFixed, VerletListHoldsEveryPairAroundASpinningClusterAcrossTheTopFace2D) {
+  expect_list_exact_at_every_substep<2>(Vec2(0.03, 0.02), 2000, true);
+}
+
+TEST(LeesEdwardsFixed, VerletListHoldsEveryPairAroundASpinningClusterAcrossTheTopFace3D) {
+  expect_list_exact_at_every_substep<3>(Vec3(0.02, 0.015, 0.0125), 1200, true);
+}
+
+TEST(LeesEdwardsFixed, RestartWithASpinningClusterAcrossTheTopFaceIsBitForBit2D) {
+  expect_restart_bit_for_bit<2>(Vec2(0.03, 0.02), true);
+}
+
+TEST(LeesEdwardsFixed, RestartWithASpinningClusterAcrossTheTopFaceIsBitForBit3D) {
+  expect_restart_bit_for_bit<3>(Vec3(0.02, 0.015, 0.0125), true);
 }
 
 TEST(LeesEdwardsFixed, UnsupportedFixedSetUpsAreRefused) {

@@ -49,8 +49,8 @@ void PeriodicCase::describe(config::Visitor& v) {
   v.value("shear_rate", shear_rate,
           {.unit = "1/s",
            .doc = "Lees-Edwards boundaries (homogeneous simple shear, x and y periodic, and z in 3D, no walls, "
-                  "grains only; fixed grain sets are met through the sheared images, not free, without a velocity "
-                  "along y, their centres inside periodic.y): the images across the y faces are shifted along x by "
+                  "grains only; fixed grain sets are met through the sheared images, without a velocity along y "
+                  "(free only along x or z, or rotating), their centres inside periodic.y): the images across the y faces are shifted along x by "
                   "shear_rate L_y t (mod L_x) and move at +-shear_rate L_y, so the box follows u = shear_rate "
                   "(y - y_mid) e_x; "
                   "monitors.csv then has the box's mean stress (stress_*, kinetic_stress_*, compression "
