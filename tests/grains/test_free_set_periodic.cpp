@@ -72,7 +72,8 @@ constexpr int ring = 10;  // the wheel's ring grains (bodies 1..ring; body 0 its
 // moved down across the top face gets -gamma_dot L_y along x), every velocity + gamma_dot shift_y e_x.
 template <int dim>
 GrainSystem<dim> wheel_in_gas(const VecOf<dim>& lengths, double gamma_dot, const VecOf<dim>& centre,
-                              const VecOf<dim>& shift, double speed, double w0, std::uint32_t seed) {
+                              const VecOf<dim>& shift, double speed, double w0, std::uint32_t seed,
+                              double body0_dy = 0.0) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> radius(0.9e-3, 1.05e-3), velocity(-speed, speed), jitter(-0.2e-3, 0.2e-3);
   const PeriodicBox<dim> box = box_of<dim>(lengths, gamma_dot);
@@ -87,7 +88,7 @@ GrainSystem<dim> wheel_in_gas(const VecOf<dim>& lengths, double gamma_dot, const
     return sys.add_grain(at, r, 2500, 0, v);
   };
   const double pi = std::acos(-1.0);
-  std::vector<int> wheel{add(centre, 1.5e-3, VecOf<dim>::Zero())};
+  std::vector<int> wheel{add(VecOf<dim>(centre + body0_dy * vec<dim>(0.0, 1.0)), 1.5e-3, VecOf<dim>::Zero())};
   for (int i = 0; i < ring; ++i)
     wheel.push_back(
         add(VecOf<dim>(centre + 4e-3 * vec<dim>(std::cos(2 * pi * i / ring), std::sin(2 * pi * i / ring))), 1e-3,
@@ -166,15 +167,22 @@ struct Translated {
   int member_wraps;   // the wheel's members' wraps in the translated run
 };
 
-// Runs the wheel in a gas (A), the same translated by `shift` (B), side by side for n steps of dt
+// Runs the wheel in a gas (A), the same translated by `shift` (B), side by side for n steps of dt. With
+// `translating`, the wheel does not rotate but is free along x (its velocity along y imposed, 0), its
+// centre grain (body 0, the set's first) moved 3 mm up from the ring's centre: across the top face it is
+// stored an image away from the set's mass centre (Lees-Edwards: n = -1, its stored velocity -gamma_dot L_y)
 template <int dim>
-Translated run_translated(const VecOf<dim>& lengths, double gamma_dot, const VecOf<dim>& shift, int n, double dt) {
+Translated run_translated(const VecOf<dim>& lengths, double gamma_dot, const VecOf<dim>& shift, int n, double dt,
+                          bool translating = false) {
   const VecOf<dim> centre = 0.5 * lengths;
   const PeriodicBox<dim> box = box_of<dim>(lengths, gamma_dot);
-  GrainSystem<dim> a = wheel_in_gas<dim>(lengths, gamma_dot, centre, VecOf<dim>::Zero(), 0.3, 20.0, 3);
-  GrainSystem<dim> b = wheel_in_gas<dim>(lengths, gamma_dot, centre, shift, 0.3, 20.0, 3);
-  a.set_fixed_motion(0, wheel_motion<dim>(0.0));
-  b.set_fixed_motion(0, wheel_motion<dim>(gamma_dot * shift[1]));
+  const double dy = translating ? 3e-3 : 0.0;
+  GrainSystem<dim> a = wheel_in_gas<dim>(lengths, gamma_dot, centre, VecOf<dim>::Zero(), 0.3, 20.0, 3, dy);
+  GrainSystem<dim> b = wheel_in_gas<dim>(lengths, gamma_dot, centre, shift, 0.3, 20.0, 3, dy);
+  typename GrainSystem<dim>::FixedMotion sled;
+  sled.free[0] = true;
+  a.set_fixed_motion(0, translating ? sled : wheel_motion<dim>(0.0));
+  b.set_fixed_motion(0, translating ? sled : wheel_motion<dim>(gamma_dot * shift[1]));
   a.set_periodic(box);
   b.set_periodic(box);
   const std::vector<double> d0 = wheel_distances(b, box);
@@ -192,9 +200,15 @@ Translated run_translated(const VecOf<dim>& lengths, double gamma_dot, const Vec
     out.dx = std::max(out.dx, dx);
     out.dv = std::max(out.dv, dv);
     out.dw = std::max(out.dw, std::abs(b.fixed_set_angular_velocity(0) - a.fixed_set_angular_velocity(0)));
+    if (out.dx > 1e-6 || out.dv > 1e-3) break;  // a defect (the checks below fail): no runaway's sub-steps
   }
   EXPECT_LT(rigid, 1e-12) << "the wheel's members' distances";
-  EXPECT_GT(std::abs(a.fixed_set_angular_velocity(0) - 20.0), 1.0) << "the gas did not turn the wheel";
+  if (translating) {
+    EXPECT_GT(std::abs(a.fixed_set_velocity(0)[0]), 1e-3) << "the gas did not push the set";
+    EXPECT_EQ(a.fixed_set_angular_velocity(0), 0.0);
+  } else {
+    EXPECT_GT(std::abs(a.fixed_set_angular_velocity(0) - 20.0), 1.0) << "the gas did not turn the wheel";
+  }
   std::printf("[ periodic ] %dD gamma_dot %g, shift (%g, %g): |dx| %.3g m, |dv| %.3g m/s, |dw| %.3g rad/s, "
               "%d member wraps, rigid %.3g\n",
               dim, gamma_dot, shift[0], shift[1], out.dx, out.dv, out.dw, out.member_wraps, rigid);
@@ -202,7 +216,7 @@ Translated run_translated(const VecOf<dim>& lengths, double gamma_dot, const Vec
 }
 
 template <int dim>
-void expect_translation_invariance(const VecOf<dim>& lengths, double gamma_dot) {
+void expect_translation_invariance(const VecOf<dim>& lengths, double gamma_dot, bool translating = false) {
   const int n = 300;
   const double dt = 1e-4;
   // the wheel's centre moved to 2 mm below the top y face (and across x: 1.5 mm from the right face),
@@ -212,10 +226,14 @@ void expect_translation_invariance(const VecOf<dim>& lengths, double gamma_dot) 
   across[1] = 0.5 * lengths[1] - 2e-3;
   control[0] = 1e-3;
   control[1] = 0.5e-3;
-  const Translated c = run_translated<dim>(lengths, gamma_dot, control, n, dt);
-  const Translated t = run_translated<dim>(lengths, gamma_dot, across, n, dt);
+  const Translated c = run_translated<dim>(lengths, gamma_dot, control, n, dt, translating);
+  const Translated t = run_translated<dim>(lengths, gamma_dot, across, n, dt, translating);
   EXPECT_EQ(c.member_wraps, 0);
   EXPECT_GT(t.member_wraps, 0);
+  // the control is round-off (so that the tolerance below cannot grow with a defect that moves both)
+  EXPECT_LT(c.dx, 1e-12);
+  EXPECT_LT(c.dv, 1e-8);
+  EXPECT_LT(c.dw, 1e-8);
   // TOL_TRANSLATE: round-off (1e-16 of the positions) grown by the collisions over n steps, what the
   // control shows, with a margin of 100 (the two runs' round-off differs); the defects this catches are
   // a period's lever arm or a jump's velocity (1e-2 m, 0.6 m/s)
@@ -341,6 +359,17 @@ TEST(FreeSetPeriodic, WheelAcrossTheYFaceOfALeesEdwardsBoxMatchesTheSameWheelAwa
 
 TEST(FreeSetPeriodic, WheelAcrossTheYFaceOfALeesEdwardsBoxMatchesTheSameWheelAwayFromIt3D) {
   expect_translation_invariance<3>(Vec3(0.03, 0.03, 0.012), 20.0);
+}
+
+// A set free along x (no rotation) across the top y face of a sheared box, its first body stored an
+// image away from its centre (a defect found in review, session 22: that body's image velocity counted
+// twice, the set's velocity ran away by gamma_dot L_y per step)
+TEST(FreeSetPeriodic, SetFreeAlongXAcrossTheYFaceOfALeesEdwardsBoxMatchesTheSameSetAwayFromIt2D) {
+  expect_translation_invariance<2>(Vec2(0.03, 0.03), 20.0, true);
+}
+
+TEST(FreeSetPeriodic, SetFreeAlongXAcrossTheYFaceOfALeesEdwardsBoxMatchesTheSameSetAwayFromIt3D) {
+  expect_translation_invariance<3>(Vec3(0.03, 0.03, 0.012), 20.0, true);
 }
 
 TEST(FreeSetPeriodic, WheelAcrossTheYFaceTurnsByItsTorqueReportWhichAveragesToZero2D) {

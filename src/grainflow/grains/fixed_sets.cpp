@@ -882,6 +882,12 @@ void GrainSystem<dim>::setup_driven_contacts() {
       world_inverse_inertia_[rep] = ii;
       if (scalar_inverse_inertia_.size() == nb)
         scalar_inverse_inertia_[rep] = dim == 2 ? d.inverse_inertia : std::numeric_limits<double>::quiet_NaN();
+    } else if (periodic_.lees_edwards) {
+      // a translating set's body carries the rigid body's velocity through the solve (its contacts' jump
+      // counts each member's image from it, below; finish_driven_sets adds them back): its own image
+      // velocity n gamma_dot L_y e_x off, where it is stored across a y face from the set's centre
+      const std::size_t rep = std::size_t(d.members[0]);
+      bodies.v[rep][0] -= member_image_[rep] * periodic_.jump_speed();
     }
   }
   // the velocity change of the contact point of (free) body o at lever arm r per unit impulse e
