@@ -328,6 +328,11 @@ void expect_restart(const VecOf<dim>& lengths, double gamma_dot = 20.0, double b
   resumed.load(checkpoint);
   resumed.set_fixed_motion(0, motion);
   resumed.set_periodic(box);
+  // the reports before the first step after the load: through the images at s(t) (the walls' clock,
+  // 0 after a load before review RH2's fix, gave a position 4 mm off along x); 1e-12 m: the clock is
+  // the step's end summed over its sub-steps, not the checkpoint's time
+  EXPECT_LT((resumed.fixed_set_position(0) - first.fixed_set_position(0)).norm(), 1e-12);
+  EXPECT_LT((resumed.fixed_set_velocity(0) - first.fixed_set_velocity(0)).norm(), 1e-12);
   double torque = 0.0;
   for (int k = 0; k < 100; ++k) {
     ASSERT_TRUE(first.step(dt).converged);

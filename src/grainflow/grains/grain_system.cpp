@@ -625,6 +625,9 @@ void GrainSystem<dim>::read_state(std::istream& in, bool snapshot) {
     rolling_friction_.assign(friction_.size(), 0.0);  // written before rolling resistance: none
   for_each_state_array(*this, [&in](auto& array) { read_vector(in, array); });
   boundaries.load(in, version, snapshot);
+  // the walls' clock (not saved) at the state's time, as a step leaves it: what reads it between steps
+  // (a free set's images in a Lees-Edwards box, fixed_set_position; the contacts' output) sees s(time)
+  boundaries.time = time;
   read_vector(in, cache_key_);
   read_vector(in, cache_force_);
   if (version >= 9)
