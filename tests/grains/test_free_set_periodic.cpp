@@ -20,6 +20,7 @@
 //   M V) is kept to 1e-12 relative, and its reported position (fixed_set_position) moves by dt V at every
 //   step through the wraps (x_n+1 = x_n + dt v_n+1: 1e-12 of the period);
 // - a restart in a Lees-Edwards box with the wheel across the y face is bit for bit (save() bytes);
+// - two sets free along x meeting at the y face collide as they do away from it (a two-set contact's jump);
 // - refusals: a set spanning half a period, a free axis y in a Lees-Edwards box, a centre on a y face.
 #include <gtest/gtest.h>
 
@@ -438,6 +439,46 @@ TEST(FreeSetPeriodic, SetFreeAlongAPeriodicAxisKeepsTheMomentumAndMovesWithoutJu
   EXPECT_GT(wraps, 5);
   EXPECT_GT(checked, 600);
   EXPECT_GT(hit, 0.0);
+}
+
+// Two sets free along x meeting at the top y face of a sheared box (review RH2, session 22): A, three
+// grains in a column straddling the face (its top one stored at the bottom, an image from A's centre),
+// at 0.2 m/s; B, one grain beside A's top one, at -0.2 m/s: a head-on plastic collision (no friction
+// matters: the normal is along x), V = (3 m 0.2 - m 0.2) / 4 m = 0.1 m/s for both. The same with
+// everything 10 mm lower (nothing across; every velocity + gamma_dot 10 mm e_x, Lees & Edwards' Galilean
+// invariance) gives the same velocities to 1e-12 m/s (round-off), B's less gamma_dot L_y where it is
+// stored across the face (its own image). The two-set contact's jump gets n_b - n_a = +1 of gamma_dot L_y.
+TEST(FreeSetPeriodic, TwoFreeSetsMeetAcrossTheYFaceAsAwayFromIt) {
+  const double L = 0.03, gamma_dot = 20.0;
+  const PeriodicBox<2> box = box_of<2>(Vec2(L, L), gamma_dot);
+  auto run = [&](double dy) {
+    GrainSystem<2> sys;
+    const double boost = -gamma_dot * dy;
+    auto add = [&](Vec2 x, Vec2 v) {
+      x[1] -= dy;
+      int image = 0;
+      x = box.sheared_wrapped(x, 0.0, image);
+      v[0] += boost - image * gamma_dot * L;
+      return sys.add_grain(x, 1e-3, 2500, 0, v);
+    };
+    for (const double y : {L + 0.5e-3, L - 1.5e-3, L - 3.5e-3}) sys.set_fixed_group(add(Vec2(0.01, y), Vec2(0.2, 0.0)), 0);
+    sys.set_fixed_group(add(Vec2(0.01205, L + 0.5e-3), Vec2(-0.2, 0.0)), 1);
+    GrainSystem<2>::FixedMotion m;
+    m.free[0] = true;
+    sys.set_fixed_motion(0, m);
+    sys.set_fixed_motion(1, m);
+    sys.set_periodic(box);
+    for (int k = 0; k < 20; ++k) EXPECT_TRUE(sys.step(1e-4).converged);
+    return std::pair{sys.fixed_set_velocity(0)[0] - boost, sys.fixed_set_velocity(1)[0] - boost};
+  };
+  const auto [a_across, b_across] = run(0.0);
+  const auto [a_away, b_away] = run(0.01);
+  std::printf("[ periodic ] two sets: across V_A %.15g, V_B + gamma_dot L_y %.15g; away %.15g, %.15g m/s\n", a_across,
+              b_across + gamma_dot * L, a_away, b_away);
+  EXPECT_NEAR(a_away, 0.1, 1e-12);  // they met (plastic: the contact law's restitution 0)
+  EXPECT_NEAR(b_away, 0.1, 1e-12);
+  EXPECT_NEAR(a_across, a_away, 1e-12);
+  EXPECT_NEAR(b_across + gamma_dot * L, b_away, 1e-12);
 }
 
 TEST(FreeSetPeriodic, UnsupportedSetUpsAreRefusedNamingTheSet) {
