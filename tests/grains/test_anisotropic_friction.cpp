@@ -43,6 +43,7 @@
 
 #include "grainflow/grains/frames.hpp"
 #include "grainflow/grains/rolling_local.hpp"
+#include "circle_search.hpp"
 #include "helpers.hpp"
 
 using namespace grainflow;
@@ -63,25 +64,8 @@ V2 brute_force(const M2& w, const V2& q, double r) {
   const V2 inside = -w.ldlt().solve(q);
   if (inside.norm() <= r) return inside;
   if (r == 0.0) return V2::Zero();
-  constexpr int n = 4096;
-  const long double two_pi = 2.0L * std::numbers::pi_v<long double>;
-  auto f = [&](long double th) { return objective(w, q, r * std::cos(th), r * std::sin(th)); };
-  int best = 0;
-  long double fb = f(0);
-  for (int i = 1; i < n; ++i) {
-    const long double fi = f(two_pi * i / n);
-    if (fi < fb) fb = fi, best = i;
-  }
-  long double lo = two_pi * (best - 1) / n, hi = two_pi * (best + 1) / n;
-  const long double gr = (std::sqrt(5.0L) - 1.0L) / 2.0L;
-  for (int it = 0; it < 200; ++it) {
-    const long double a = hi - gr * (hi - lo), b = lo + gr * (hi - lo);
-    if (f(a) < f(b))
-      hi = b;
-    else
-      lo = a;
-  }
-  const long double th = 0.5L * (lo + hi);
+  const long double th =
+      test::best_angle_on_circle([&](long double t) { return objective(w, q, r * std::cos(t), r * std::sin(t)); });
   return V2(static_cast<double>(r * std::cos(th)), static_cast<double>(r * std::sin(th)));
 }
 

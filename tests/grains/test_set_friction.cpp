@@ -50,6 +50,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "grainflow/grains/frames.hpp"
+#include "circle_search.hpp"
 #include "helpers.hpp"
 
 using namespace grainflow;
@@ -70,25 +71,8 @@ long double objective(const ML& w, const VL& q, const VL& p) { return 0.5L * p.d
 // no part along the null direction, and then the least-norm one)
 VL brute_force(const ML& w, const VL& q, long double r, bool interior_exists, const VL& interior) {
   if (interior_exists && interior.norm() <= r) return interior;
-  constexpr int n = 4096;
-  const long double two_pi = 2.0L * std::numbers::pi_v<long double>;
-  auto f = [&](long double th) { return objective(w, q, VL(r * std::cos(th), r * std::sin(th))); };
-  int best = 0;
-  long double fb = f(0);
-  for (int i = 1; i < n; ++i) {
-    const long double fi = f(two_pi * i / n);
-    if (fi < fb) fb = fi, best = i;
-  }
-  long double lo = two_pi * (best - 1) / n, hi = two_pi * (best + 1) / n;
-  const long double gr = (std::sqrt(5.0L) - 1.0L) / 2.0L;
-  for (int it = 0; it < 200; ++it) {
-    const long double a = hi - gr * (hi - lo), b = lo + gr * (hi - lo);
-    if (f(a) < f(b))
-      hi = b;
-    else
-      lo = a;
-  }
-  const long double th = 0.5L * (lo + hi);
+  const long double th = test::best_angle_on_circle(
+      [&](long double t) { return objective(w, q, VL(r * std::cos(t), r * std::sin(t))); });
   return VL(r * std::cos(th), r * std::sin(th));
 }
 
