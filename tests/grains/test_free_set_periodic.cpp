@@ -28,6 +28,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <regex>
 #include <sstream>
 #include <vector>
 
@@ -488,6 +489,14 @@ TEST(FreeSetPeriodic, UnsupportedSetUpsAreRefusedNamingTheSet) {
   std::string e = error_of([&] { small.set_periodic(box_of<2>(Vec2(0.015, 0.03), 0.0)); });
   EXPECT_NE(e.find("not less than half its period"), std::string::npos) << e;
   EXPECT_NE(e.find("fixed group 0"), std::string::npos) << e;
+  EXPECT_NE(e.find("or make the box not periodic along x"), std::string::npos) << e;
+  // the same in a Lees-Edwards box, periodic along every axis: the hint offers only the wider span
+  GrainSystem<2> small_sheared = wheel_in_gas<2>(Vec2(0.015, 0.03), 10.0, Vec2(0.0075, 0.015), Vec2::Zero(), 0.1, 0.0, 1);
+  small_sheared.set_fixed_motion(0, wheel_motion<2>(0.0));
+  e = error_of([&] { small_sheared.set_periodic(box_of<2>(Vec2(0.015, 0.03), 10.0)); });
+  EXPECT_NE(e.find("not less than half its period"), std::string::npos) << e;
+  EXPECT_NE(e.find("a Lees-Edwards box is periodic along every axis"), std::string::npos) << e;
+  EXPECT_EQ(e.find("not periodic along"), std::string::npos) << e;
   // the same wheel in a 30 mm box: accepted
   GrainSystem<2> wide = wheel_in_gas<2>(Vec2(0.03, 0.03), 0.0, Vec2(0.015, 0.015), Vec2::Zero(), 0.1, 0.0, 1);
   wide.set_fixed_motion(0, wheel_motion<2>(0.0));
@@ -503,4 +512,12 @@ TEST(FreeSetPeriodic, UnsupportedSetUpsAreRefusedNamingTheSet) {
   on_face.set_fixed_motion(0, wheel_motion<2>(0.0));
   e = error_of([&] { on_face.set_periodic(box_of<2>(Vec2(0.03, 0.03), 10.0)); });
   EXPECT_NE(e.find("within 1e-6 L_y of a y face"), std::string::npos) << e;
+  // its y printed with every digit (a centre 1e-6 L_y = 3e-8 m off the face is told from one on it), not
+  // std::to_string's six decimals: the printed y within 1e-6 L_y of a face
+  const std::size_t at = e.find("at y = ");
+  ASSERT_NE(at, std::string::npos) << e;
+  const std::string y_text = e.substr(at + 7, e.find(" m,", at) - at - 7);
+  EXPECT_FALSE(std::regex_match(y_text, std::regex(R"(-?[0-9]+\.[0-9]{6})"))) << y_text;
+  const double y_printed = std::stod(y_text);
+  EXPECT_LT(std::min(std::abs(y_printed), std::abs(y_printed - 0.03)), 3e-8) << y_text;
 }

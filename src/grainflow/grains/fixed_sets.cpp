@@ -34,6 +34,13 @@ std::string metres(double x) {
   return text;
 }
 
+// a position to be told from a face 1e-6 L_y away: all its digits
+std::string precise_metres(double x) {
+  char text[40];
+  std::snprintf(text, sizeof text, "%.17g m", x);
+  return text;
+}
+
 const char* axis_name(int k) { return k == 0 ? "x" : k == 1 ? "y" : "z"; }
 
 // the unit spin of a freely rotating set's axis (2D: z; 3D: its direction, which set_fixed_motion has
@@ -302,14 +309,15 @@ void GrainSystem<dim>::check_fixed_motions(const PeriodicBox<dim>& box) const {
                         axis_name(k) + ", not less than half its period (" + metres(half) + ")",
                     where,
                     "a free set in a periodic box is found through the minimum image (its bodies wrap one by one): "
-                    "widen the periodic span to more than twice the set's span, or make the box not periodic "
-                    "along " + std::string(axis_name(k)));
+                    "widen the periodic span to more than twice the set's span" +
+                        (box.lees_edwards ? std::string(" (a Lees-Edwards box is periodic along every axis)")
+                                          : ", or make the box not periodic along " + std::string(axis_name(k))));
     }
     if (box.lees_edwards) {
       if (!m.has_pivot) centre = box.sheared_wrapped(centre, s, image);
       const double ly = box.hi[1] - box.lo[1], margin = std::min(centre[1] - box.lo[1], box.hi[1] - centre[1]);
       if (!(margin >= 1e-6 * ly))
-        throw Error("the set's centre is at y = " + std::to_string(centre[1]) + " m, within 1e-6 L_y of a y face",
+        throw Error("the set's centre is at y = " + precise_metres(centre[1]) + ", within 1e-6 L_y of a y face",
                     where,
                     "a free set's centre in a Lees-Edwards box may not lie on a y face (which image is the set "
                     "would be a rounding's choice): move the set off the face");
