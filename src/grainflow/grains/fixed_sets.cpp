@@ -119,6 +119,24 @@ Vec offset_in(const Box& box, const Axes& axes, double s, Vec d, int& image) {
   }
   return d;
 }
+
+// A free set's centre c put back into the box: in a Lees-Edwards box wrapped through the sheared images at
+// shift s, else along its image axes only (the set's other axes are not periodic or not crossed)
+template <class Box, class Axes, class Vec>
+Vec centre_into_box(const Box& box, const Axes& axes, double s, Vec c) {
+  constexpr int dim = int(Vec::SizeAtCompileTime);
+  if (box.lees_edwards) {
+    int image = 0;
+    return box.sheared_wrapped(c, s, image);
+  }
+  for (int k = 0; k < dim; ++k)
+    if (axes[std::size_t(k)]) {
+      const double period = box.hi[k] - box.lo[k];
+      while (c[k] >= box.hi[k]) c[k] -= period;
+      while (c[k] < box.lo[k]) c[k] += period;
+    }
+  return c;
+}
 }  // namespace
 
 template <int dim>
@@ -157,19 +175,9 @@ typename GrainSystem<dim>::Vec GrainSystem<dim>::set_mass_centre(int group, cons
     sum += (im > 0.0 ? 1.0 / im : 0.0) * r;
   }
   if (!through) return mx / mass;
-  Vec c = from + sum / mass;
+  const Vec c = from + sum / mass;
   if (near) return c;
-  if (periodic_.lees_edwards) {
-    int image = 0;
-    return periodic_.sheared_wrapped(c, periodic_.shift(boundaries.time), image);
-  }
-  for (int k = 0; k < dim; ++k)
-    if (axes[std::size_t(k)]) {
-      const double period = periodic_.hi[k] - periodic_.lo[k];
-      while (c[k] >= periodic_.hi[k]) c[k] -= period;
-      while (c[k] < periodic_.lo[k]) c[k] += period;
-    }
-  return c;
+  return centre_into_box(periodic_, axes, periodic_.lees_edwards ? periodic_.shift(boundaries.time) : 0.0, c);
 }
 
 // The mass-weighted mean of the members' velocities; in a Lees-Edwards box less each member's image
@@ -455,20 +463,9 @@ typename GrainSystem<dim>::Vec GrainSystem<dim>::fixed_set_position(int group) c
       through = through || r != d;
       offsets += r;
     }
-    if (through) {
-      Vec c = from + offsets / n;
-      if (periodic_.lees_edwards) {
-        int image = 0;
-        return periodic_.sheared_wrapped(c, periodic_.shift(boundaries.time), image);
-      }
-      for (int k = 0; k < dim; ++k)
-        if (axes[std::size_t(k)]) {
-          const double period = periodic_.hi[k] - periodic_.lo[k];
-          while (c[k] >= periodic_.hi[k]) c[k] -= period;
-          while (c[k] < periodic_.lo[k]) c[k] += period;
-        }
-      return c;
-    }
+    if (through)
+      return centre_into_box(periodic_, axes, periodic_.lees_edwards ? periodic_.shift(boundaries.time) : 0.0,
+                             Vec(from + offsets / n));
   }
   return n > 0 ? Vec(sum / n) : Vec::Zero();
 }
