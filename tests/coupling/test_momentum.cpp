@@ -461,9 +461,10 @@ TEST(Momentum, FluidPlusGrainsConserveMomentumPerStepWithNewtonDrag) {
     const PeriodicBalance exact = periodic_balance<2>(true, porosity, DragLinearisation::newton, 0.01);
     EXPECT_LT(exact.worst, 1e-10);
     EXPECT_LT(exact.largest_pressure, 1e-10);
-    std::printf("[momentum periodic, newton, %s] k = %.3f, beta dt / m = %.2f, per-step imbalance / initial momentum "
-                "%.2e\n",
-                porosity == PorosityMethod::overlap ? "ocm" : "pcm", k, exact.max_factor, exact.worst);
+    std::printf(
+        "[momentum periodic, newton, %s] k = %.3f, beta dt / m = %.2f, per-step imbalance / initial momentum "
+        "%.2e\n",
+        porosity == PorosityMethod::overlap ? "ocm" : "pcm", k, exact.max_factor, exact.worst);
   }
   const PeriodicBalance lagged = periodic_balance<2>(false, PorosityMethod::centroid, DragLinearisation::newton, 0.01);
   EXPECT_GT(lagged.first_step, 0.1);

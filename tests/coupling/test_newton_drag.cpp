@@ -15,11 +15,10 @@
 #include <numbers>
 #include <vector>
 
+#include "closed_cell.hpp"
 #include "grainflow/core/error.hpp"
 #include "grainflow/coupling/coupled_stepper.hpp"
 #include "grainflow/mesh/mesh.hpp"
-
-#include "closed_cell.hpp"
 
 using namespace grainflow;
 using namespace grainflow::coupling;
@@ -29,7 +28,7 @@ namespace {
 struct Grain {
   double d = 0.1, rho_p = 0.1, rho_f = 1.0, mu = 0.01, g = 500.0;
   double box = 4.0;
-  int cells = 8;  // h = 5 d
+  int cells = 8;    // h = 5 d
   double y0 = 1.0;  // start height (a light grain rises, a heavy one sinks)
   double dt = 0.01;
   int steps = 40;
@@ -213,10 +212,11 @@ TEST(NewtonDrag, HeavyGrainErrorStaysOfPicardsOrder) {
     }
     print("heavy grain, picard", picard);
     print("heavy grain, newton", newton);
-    std::printf("[heavy grain, mu %g] Re(U_t) = %.3g, k(U_t) = %.3f, b = %.2f: e_P = %.2e, e_N = %.2e (e_N / e_P = "
-                "%.2f), e_N at dt/2 %.2e (ratio %.2f), v_newton / v_picard at the end - 1 = %.1e\n",
-                mu, c.rho_f * picard.ut * c.d / mu, picard.k, picard.b, e_p, e_n, e_n / e_p, e_n2, e_n / e_n2,
-                newton.v.back() / picard.v.back() - 1.0);
+    std::printf(
+        "[heavy grain, mu %g] Re(U_t) = %.3g, k(U_t) = %.3f, b = %.2f: e_P = %.2e, e_N = %.2e (e_N / e_P = "
+        "%.2f), e_N at dt/2 %.2e (ratio %.2f), v_newton / v_picard at the end - 1 = %.1e\n",
+        mu, c.rho_f * picard.ut * c.d / mu, picard.k, picard.b, e_p, e_n, e_n / e_p, e_n2, e_n / e_n2,
+        newton.v.back() / picard.v.back() - 1.0);
     EXPECT_GT(picard.k, 0.1);
     EXPECT_LT(e_n, 3.0 * e_p) << mu;
     EXPECT_GT(e_n / e_n2, 1.6) << mu;

@@ -739,10 +739,11 @@ FlapRing light_flap_ring(bool newton, bool ocm, double rho_s, double dt = 0.002,
 TEST(RotatingSetInAFluid, NewtonDragRemovesTheLightFlapsRing) {
   const FlapRing picard = light_flap_ring(false, true, 20.0), newton = light_flap_ring(true, true, 20.0);
   for (const auto* r : {&picard, &newton}) {
-    std::printf("[light flap ring, OCM, rho_s 20, %s] alternation %.2f %%, ring factor %.2f, sign changes %d of 50, w "
-                "at 0.3 s %.4f rad/s, top %.1f mm below the box's\n  w:",
-                r == &picard ? "picard" : "newton", 100 * r->alternation, r->factor, r->sign_changes, r->w_end,
-                1e3 * (0.08 - r->highest));
+    std::printf(
+        "[light flap ring, OCM, rho_s 20, %s] alternation %.2f %%, ring factor %.2f, sign changes %d of 50, w "
+        "at 0.3 s %.4f rad/s, top %.1f mm below the box's\n  w:",
+        r == &picard ? "picard" : "newton", 100 * r->alternation, r->factor, r->sign_changes, r->w_end,
+        1e3 * (0.08 - r->highest));
     for (std::size_t k = 0; k < 24; ++k) std::printf(" %.3f", r->w[k]);
     std::printf("\n");
     EXPECT_GT(0.08 - r->highest, 2 * 0.004);  // the premise of (iv d)
@@ -753,16 +754,18 @@ TEST(RotatingSetInAFluid, NewtonDragRemovesTheLightFlapsRing) {
   std::printf("[light flap ring] angle at 0.3 s: picard %.5f, newton %.5f rad\n", picard.angle_end, newton.angle_end);
   for (const double rho_s : {20.0, 50.0}) {
     const FlapRing p = light_flap_ring(false, false, rho_s), n = light_flap_ring(true, false, rho_s);
-    std::printf("[light flap ring, PCM, rho_s %.0f] alternation picard %.2f %% (factor %.2f, %d sign changes), newton "
-                "%.2f %% (factor %.2f, %d)\n",
-                rho_s, 100 * p.alternation, p.factor, p.sign_changes, 100 * n.alternation, n.factor, n.sign_changes);
+    std::printf(
+        "[light flap ring, PCM, rho_s %.0f] alternation picard %.2f %% (factor %.2f, %d sign changes), newton "
+        "%.2f %% (factor %.2f, %d)\n",
+        rho_s, 100 * p.alternation, p.factor, p.sign_changes, 100 * n.alternation, n.factor, n.sign_changes);
   }
   for (const double dt : {0.001, 0.004}) {
     const FlapRing p = light_flap_ring(false, true, 20.0, dt, int(0.3 / dt + 0.5)),
                    n = light_flap_ring(true, true, 20.0, dt, int(0.3 / dt + 0.5));
-    std::printf("[light flap ring, OCM, rho_s 20, dt %g] alternation picard %.2f %% (factor %.2f, %d), newton %.2f %% "
-                "(factor %.2f, %d)\n",
-                dt, 100 * p.alternation, p.factor, p.sign_changes, 100 * n.alternation, n.factor, n.sign_changes);
+    std::printf(
+        "[light flap ring, OCM, rho_s 20, dt %g] alternation picard %.2f %% (factor %.2f, %d), newton %.2f %% "
+        "(factor %.2f, %d)\n",
+        dt, 100 * p.alternation, p.factor, p.sign_changes, 100 * n.alternation, n.factor, n.sign_changes);
   }
 }
 

@@ -1032,11 +1032,11 @@ TEST(ChuteExample, ThinLayerStopsBelowItsArrestAngleAndFlowsAboveAtTightRestingA
     const double theta = theta_deg * std::numbers::pi / 180;
     char gravity[96];
     std::snprintf(gravity, sizeof gravity, "gravity=[%.10f,%.10f]", g * std::sin(theta), -g * std::cos(theta));
-    const std::string dir = run_example("chute-2d",
-                                        {"grains[0].count=300", "grains[0].max=[0.08,0.03]", gravity, "time.end=3",
-                                         "output.interval=0.05", "output.checkpoint_interval=0",
-                                         "contact.rest_tolerance=0.01"},
-                                        tag);
+    const std::string dir =
+        run_example("chute-2d",
+                    {"grains[0].count=300", "grains[0].max=[0.08,0.03]", gravity, "time.end=3", "output.interval=0.05",
+                     "output.checkpoint_interval=0", "contact.rest_tolerance=0.01"},
+                    tag);
     const auto m = io::read_monitor_csv(dir + "/monitors.csv");
     const auto t = m.column("time"), ke = m.column("kinetic_energy");
     double ke_min = INFINITY, ke_max = 0;
@@ -1047,9 +1047,10 @@ TEST(ChuteExample, ThinLayerStopsBelowItsArrestAngleAndFlowsAboveAtTightRestingA
     return std::array<double, 3>{mean_dx, ke_min, ke_max};
   };
   const auto below = run(theta_stops, "arrest-below"), above = run(theta_flows, "arrest-above");
-  std::printf("[chute-2d arrest, rest_tolerance 0.01] over [2, 3] s: %g deg mean dx %.3e m, KE max %.2e J/m; "
-              "%g deg mean dx %.3e m, KE min %.2e J/m\n",
-              theta_stops, below[0], below[2], theta_flows, above[0], above[1]);
+  std::printf(
+      "[chute-2d arrest, rest_tolerance 0.01] over [2, 3] s: %g deg mean dx %.3e m, KE max %.2e J/m; "
+      "%g deg mean dx %.3e m, KE min %.2e J/m\n",
+      theta_stops, below[0], below[2], theta_flows, above[0], above[1]);
   EXPECT_LT(std::abs(below[0]), 1e-6) << theta_stops << " degrees: the layer is not stopped";
   EXPECT_LT(below[2], 1e-8) << theta_stops << " degrees: the layer is not at rest";
   EXPECT_GT(above[0], 0.02) << theta_flows << " degrees: the layer does not flow";

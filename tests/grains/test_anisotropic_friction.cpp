@@ -28,22 +28,22 @@
 // Mutations (session 21): the slide replaced by the scaling onto the disk fails (1), (2) and (3) (the
 // cluster's alignment error 0.085, 4.9 degrees; the rolling solve 1.7 of the bounds off); the solver's
 // call alone removed fails (2); the rolling solve's block steps back to the projections fail (3).
-// (Session 22) isotropic_block removed from pairable() fails (4): 208 of the 216 bodies end differently (53756 pairs against 2675).
+// (Session 22) isotropic_block removed from pairable() fails (4): 208 of the 216 bodies end differently (53756 pairs
+// against 2675).
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <Eigen/QR>
 #include <cmath>
 #include <cstring>
 #include <numbers>
 #include <random>
 #include <vector>
 
-#include <Eigen/Eigenvalues>
-#include <Eigen/Geometry>
-#include <Eigen/QR>
-
+#include "circle_search.hpp"
 #include "grainflow/grains/frames.hpp"
 #include "grainflow/grains/rolling_local.hpp"
-#include "circle_search.hpp"
 #include "helpers.hpp"
 
 using namespace grainflow;
@@ -445,9 +445,10 @@ TEST(AnisotropicFriction, PairedUpdatesLeaveAnisotropicBlocksToTheSlide) {
       }
     }
   }
-  std::printf("tetrahedra: %ld sweeps, %ld updates, %ld pairs; %d sliding cluster contacts with anisotropic "
-              "blocks (end of steps)\n",
-              total[0].n_iterations, total[0].n_contact_updates, total[0].n_paired_updates, n_aniso_sliding);
+  std::printf(
+      "tetrahedra: %ld sweeps, %ld updates, %ld pairs; %d sliding cluster contacts with anisotropic "
+      "blocks (end of steps)\n",
+      total[0].n_iterations, total[0].n_contact_updates, total[0].n_paired_updates, n_aniso_sliding);
   EXPECT_GT(total[0].n_paired_updates, 1000);  // (the mutation pairs the anisotropic ones too)
   EXPECT_EQ(total[1].n_paired_updates, 0);
   EXPECT_GT(n_aniso_sliding, 100);

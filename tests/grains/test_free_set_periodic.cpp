@@ -84,17 +84,16 @@ GrainSystem<dim> wheel_in_gas(const VecOf<dim>& lengths, double gamma_dot, const
   sys.set_friction(0, 0, 0.5);
   auto add = [&](const VecOf<dim>& x, double r, VecOf<dim> v) {
     int image = 0;
-    const VecOf<dim> at = box.lees_edwards ? box.sheared_wrapped(VecOf<dim>(x + shift), 0.0, image)
-                                           : box.wrapped(VecOf<dim>(x + shift));
+    const VecOf<dim> at =
+        box.lees_edwards ? box.sheared_wrapped(VecOf<dim>(x + shift), 0.0, image) : box.wrapped(VecOf<dim>(x + shift));
     v[0] += boost - image * jump;
     return sys.add_grain(at, r, 2500, 0, v);
   };
   const double pi = std::acos(-1.0);
   std::vector<int> wheel{add(VecOf<dim>(centre + body0_dy * vec<dim>(0.0, 1.0)), 1.5e-3, VecOf<dim>::Zero())};
   for (int i = 0; i < ring; ++i)
-    wheel.push_back(
-        add(VecOf<dim>(centre + 4e-3 * vec<dim>(std::cos(2 * pi * i / ring), std::sin(2 * pi * i / ring))), 1e-3,
-            VecOf<dim>::Zero()));
+    wheel.push_back(add(VecOf<dim>(centre + 4e-3 * vec<dim>(std::cos(2 * pi * i / ring), std::sin(2 * pi * i / ring))),
+                        1e-3, VecOf<dim>::Zero()));
   for (const int b : wheel) {
     sys.set_fixed_group(b, 0);
     sys.bodies.omega[std::size_t(b)].setZero();
@@ -211,9 +210,10 @@ Translated run_translated(const VecOf<dim>& lengths, double gamma_dot, const Vec
   } else {
     EXPECT_GT(std::abs(a.fixed_set_angular_velocity(0) - 20.0), 1.0) << "the gas did not turn the wheel";
   }
-  std::printf("[ periodic ] %dD gamma_dot %g, shift (%g, %g): |dx| %.3g m, |dv| %.3g m/s, |dw| %.3g rad/s, "
-              "%d member wraps, rigid %.3g\n",
-              dim, gamma_dot, shift[0], shift[1], out.dx, out.dv, out.dw, out.member_wraps, rigid);
+  std::printf(
+      "[ periodic ] %dD gamma_dot %g, shift (%g, %g): |dx| %.3g m, |dv| %.3g m/s, |dw| %.3g rad/s, "
+      "%d member wraps, rigid %.3g\n",
+      dim, gamma_dot, shift[0], shift[1], out.dx, out.dv, out.dw, out.member_wraps, rigid);
   return out;
 }
 
@@ -245,7 +245,6 @@ void expect_translation_invariance(const VecOf<dim>& lengths, double gamma_dot, 
   EXPECT_LT(t.dv, tol_v);
   EXPECT_LT(t.dw, tol_w);
 }
-
 
 // The wheel across the top y face of a sheared Lees-Edwards box (its centre 2 mm below it, imposed at
 // the affine velocity of its height), free rotation: every step I dw = T dt (T its torque report about
@@ -303,9 +302,10 @@ void expect_torque_balance(const VecOf<dim>& lengths, int n_transient, int n_win
   for (const double m : means) mean += m / blocks;
   for (const double m : means) var += (m - mean) * (m - mean) / (blocks - 1);
   const double error = std::sqrt(var / blocks);
-  std::printf("[ periodic ] %dD torque: mean %.3g, standard error %.3g (block means), largest %.3g N m; w = %.3g rad/s "
-              "(-gamma_dot / 2 = %.3g); %d wraps, %d member wraps\n",
-              dim, mean, error, torque_scale, sys.fixed_set_angular_velocity(0), -0.5 * gamma_dot, wraps, member_wraps);
+  std::printf(
+      "[ periodic ] %dD torque: mean %.3g, standard error %.3g (block means), largest %.3g N m; w = %.3g rad/s "
+      "(-gamma_dot / 2 = %.3g); %d wraps, %d member wraps\n",
+      dim, mean, error, torque_scale, sys.fixed_set_angular_velocity(0), -0.5 * gamma_dot, wraps, member_wraps);
   EXPECT_LT(std::abs(mean), 4.0 * error);
   EXPECT_GT(error, 0.0);
 }
@@ -426,7 +426,8 @@ TEST(FreeSetPeriodic, SetFreeAlongAPeriodicAxisKeepsTheMomentumAndMovesWithoutJu
     const StepReport r = sys.step(1e-4);
     ASSERT_TRUE(r.converged);
     EXPECT_NEAR(momentum().first, p0, 1e-12 * scale) << "step " << k;
-    for (int i = 0; i <= ring; ++i) wraps += std::abs(sys.bodies.x[std::size_t(i)][0] - before[std::size_t(i)][0]) > 0.015;
+    for (int i = 0; i <= ring; ++i)
+      wraps += std::abs(sys.bodies.x[std::size_t(i)][0] - before[std::size_t(i)][0]) > 0.015;
     hit += sys.fixed_force[0].norm();
     if (r.n_substeps != 1) continue;
     ++checked;
@@ -462,7 +463,8 @@ TEST(FreeSetPeriodic, TwoFreeSetsMeetAcrossTheYFaceAsAwayFromIt) {
       v[0] += boost - image * gamma_dot * L;
       return sys.add_grain(x, 1e-3, 2500, 0, v);
     };
-    for (const double y : {L + 0.5e-3, L - 1.5e-3, L - 3.5e-3}) sys.set_fixed_group(add(Vec2(0.01, y), Vec2(0.2, 0.0)), 0);
+    for (const double y : {L + 0.5e-3, L - 1.5e-3, L - 3.5e-3})
+      sys.set_fixed_group(add(Vec2(0.01, y), Vec2(0.2, 0.0)), 0);
     sys.set_fixed_group(add(Vec2(0.01205, L + 0.5e-3), Vec2(-0.2, 0.0)), 1);
     GrainSystem<2>::FixedMotion m;
     m.free[0] = true;
@@ -491,7 +493,8 @@ TEST(FreeSetPeriodic, UnsupportedSetUpsAreRefusedNamingTheSet) {
   EXPECT_NE(e.find("fixed group 0"), std::string::npos) << e;
   EXPECT_NE(e.find("or make the box not periodic along x"), std::string::npos) << e;
   // the same in a Lees-Edwards box, periodic along every axis: the hint offers only the wider span
-  GrainSystem<2> small_sheared = wheel_in_gas<2>(Vec2(0.015, 0.03), 10.0, Vec2(0.0075, 0.015), Vec2::Zero(), 0.1, 0.0, 1);
+  GrainSystem<2> small_sheared =
+      wheel_in_gas<2>(Vec2(0.015, 0.03), 10.0, Vec2(0.0075, 0.015), Vec2::Zero(), 0.1, 0.0, 1);
   small_sheared.set_fixed_motion(0, wheel_motion<2>(0.0));
   e = error_of([&] { small_sheared.set_periodic(box_of<2>(Vec2(0.015, 0.03), 10.0)); });
   EXPECT_NE(e.find("not less than half its period"), std::string::npos) << e;

@@ -41,16 +41,15 @@
 // where it sticks fails (1); coulomb_slide disabled (the projection) fails (1) and (2)'s tilted axes.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <numbers>
 #include <random>
 
-#include <Eigen/Eigenvalues>
-
-#include "grainflow/grains/frames.hpp"
 #include "circle_search.hpp"
+#include "grainflow/grains/frames.hpp"
 #include "helpers.hpp"
 
 using namespace grainflow;
@@ -71,8 +70,8 @@ long double objective(const ML& w, const VL& q, const VL& p) { return 0.5L * p.d
 // no part along the null direction, and then the least-norm one)
 VL brute_force(const ML& w, const VL& q, long double r, bool interior_exists, const VL& interior) {
   if (interior_exists && interior.norm() <= r) return interior;
-  const long double th = test::best_angle_on_circle(
-      [&](long double t) { return objective(w, q, VL(r * std::cos(t), r * std::sin(t))); });
+  const long double th =
+      test::best_angle_on_circle([&](long double t) { return objective(w, q, VL(r * std::cos(t), r * std::sin(t))); });
   return VL(r * std::cos(th), r * std::sin(th));
 }
 
@@ -142,7 +141,8 @@ SetBlock random_set_block(std::mt19937_64& rng) {
       break;
   }
   const Eigen::Matrix3d f = detail::make_frame(n);
-  const Eigen::Vector3d r = rotates ? Eigen::Vector3d(-rad * n + 0.3 * rad * random_unit(rng)) : Eigen::Vector3d::Zero();
+  const Eigen::Vector3d r =
+      rotates ? Eigen::Vector3d(-rad * n + 0.3 * rad * random_unit(rng)) : Eigen::Vector3d::Zero();
   const bool sphere = u01(rng) < 0.25 && kind != 3;  // else a wall opposite
   const double sm = inv_m * (0.5 + u01(rng)), si = 2.5 * sm / (rad * rad);
   SetBlock out;
@@ -253,9 +253,10 @@ TEST(SetFriction, LocalSolveOfASetsContactIsCoulombsLaw) {
   EXPECT_GT(n_stick, 800);
   EXPECT_GT(n_regular, 1000);
   EXPECT_GT(n_bound, 1000);
-  std::printf("set blocks: %d singular (%d zero; %d slipping along s, %d not), %d regular; %d on the bound, "
-              "worst alignment %.2e, distance from the eps-limit %.2e R\n",
-              n_rigid, n_zero, n_slip_s, n_stick, n_regular, n_bound, worst_align, worst_limit);
+  std::printf(
+      "set blocks: %d singular (%d zero; %d slipping along s, %d not), %d regular; %d on the bound, "
+      "worst alignment %.2e, distance from the eps-limit %.2e R\n",
+      n_rigid, n_zero, n_slip_s, n_stick, n_regular, n_bound, worst_align, worst_limit);
 }
 
 TEST(SetFriction, LocalSolve2DWithoutTangentialCompliance) {
@@ -456,7 +457,8 @@ TEST(SetFriction, OpenNoopUpdatesAreTheUpdatesAtASetsContacts) {
         const ContactSet<3>& c = s.contacts();
         for (std::size_t l = 0; l < c.size(); ++l) {
           rigid += k == 0 && detail::rigid_inverse(c.w_tt_inverse[l]);
-          for (int i = 1; i < 3; ++i) negative_zeros += k == 0 && c.impulse[l][i] == 0.0 && std::signbit(c.impulse[l][i]);
+          for (int i = 1; i < 3; ++i)
+            negative_zeros += k == 0 && c.impulse[l][i] == 0.0 && std::signbit(c.impulse[l][i]);
         }
       }
     }
@@ -472,9 +474,10 @@ TEST(SetFriction, OpenNoopUpdatesAreTheUpdatesAtASetsContacts) {
       EXPECT_EQ(std::memcmp(runs[0].bodies.v[i].data(), runs[1].bodies.v[i].data(), sizeof(Vec3)), 0) << vx;
       EXPECT_EQ(std::memcmp(runs[0].bodies.omega[i].data(), runs[1].bodies.omega[i].data(), sizeof(Vec3)), 0) << vx;
     }
-    std::printf("wheel above a floor, v_x %.1f: %ld open no-op updates, %ld rigid records, %ld -0 tangential "
-                "impulses with the shortcut\n",
-                vx, noops, rigid, negative_zeros);
+    std::printf(
+        "wheel above a floor, v_x %.1f: %ld open no-op updates, %ld rigid records, %ld -0 tangential "
+        "impulses with the shortcut\n",
+        vx, noops, rigid, negative_zeros);
   }
 }
 
@@ -619,9 +622,10 @@ void plate_rests() {
   EXPECT_LE(worst, 1e-12);
   EXPECT_LE(worst_force, 1e-12);
   EXPECT_NEAR(s.fixed_set_position(0)[dim - 1], r, 1e-6 * r);  // at rest on the floor (1e-6 r: its overlap)
-  std::printf("%dD plate at rest on a floor: %d pushing contacts (%d with a rounding-level W_tt), friction %.2e "
-              "of mu p_n, floor's tangential force %.2e of mu times its normal force\n",
-              dim, n, n_rounding, worst, worst_force);
+  std::printf(
+      "%dD plate at rest on a floor: %d pushing contacts (%d with a rounding-level W_tt), friction %.2e "
+      "of mu p_n, floor's tangential force %.2e of mu times its normal force\n",
+      dim, n, n_rounding, worst, worst_force);
 }
 
 }  // namespace

@@ -742,9 +742,9 @@ tag = "vane"
   }
   EXPECT_NE(ma.column("angle_vane").back(), 0.0);  // the vane turns
   const std::string picard = scratch("newton-vane-picard");
-  sim::run_case(sim::load_case(write_case("newton-vane-picard", text), {"time.end=0.08",
-                                                                         "coupling.drag_linearisation=picard"}),
-                quiet(picard));
+  sim::run_case(
+      sim::load_case(write_case("newton-vane-picard", text), {"time.end=0.08", "coupling.drag_linearisation=picard"}),
+      quiet(picard));
   EXPECT_NE(io::read_monitor_csv(picard + "/monitors.csv").column("kinetic_energy"), ma.column("kinetic_energy"));
   std::printf("[coupled newton] vane angle at 0.08 s %.6e rad (picard %.6e)\n", ma.column("angle_vane").back(),
               io::read_monitor_csv(picard + "/monitors.csv").column("angle_vane").back());

@@ -254,8 +254,9 @@ TEST(FixedRotationRun, BadTiltedAxesAreNamed) {
   // a tilted axis in a box periodic along z: dry accepted at load since session 22 (through the images), with
   // a fluid refused
   EXPECT_NO_THROW(sim::load_case_text(tilted_rod, "rod.toml", {"periodic.z=[-0.01, 0.02]"}));
-  const std::string periodic = error_of(
-      [&] { sim::load_case_text(tilted_rod, "rod.toml", {"periodic.z=[-0.01, 0.02]", "fluid.mesh=\"box.msh\""}); });
+  const std::string periodic = error_of([&] {
+    sim::load_case_text(tilted_rod, "rod.toml", {"periodic.z=[-0.01, 0.02]", "fluid.mesh=\"box.msh\""});
+  });
   EXPECT_NE(periodic.find("grains[0].free_rotation"), std::string::npos) << periodic;
   EXPECT_NE(periodic.find("periodic along z"), std::string::npos) << periodic;
   // about z in a box periodic along z: accepted, as before

@@ -325,8 +325,7 @@ void GrainSystem<dim>::check_fixed_motions(const PeriodicBox<dim>& box) const {
       if (!m.has_pivot) centre = box.sheared_wrapped(centre, s, image);
       const double ly = box.hi[1] - box.lo[1], margin = std::min(centre[1] - box.lo[1], box.hi[1] - centre[1]);
       if (!(margin >= 1e-6 * ly))
-        throw Error("the set's centre is at y = " + precise_metres(centre[1]) + ", within 1e-6 L_y of a y face",
-                    where,
+        throw Error("the set's centre is at y = " + precise_metres(centre[1]) + ", within 1e-6 L_y of a y face", where,
                     "a free set's centre in a Lees-Edwards box may not lie on a y face (which image is the set "
                     "would be a rounding's choice): move the set off the face");
     }
@@ -777,8 +776,10 @@ void GrainSystem<dim>::begin_fixed_motions(double h) {
     const Vec load = driven_load(d);
     const std::array<bool, dim> axes = set_image_axes(d.group);
     if (lees) {
-      if (!d.rotates) d.centre = set_mass_centre(d.group, d.members, nullptr);
-      else d.take(measure_rotating_set(d));
+      if (!d.rotates)
+        d.centre = set_mass_centre(d.group, d.members, nullptr);
+      else
+        d.take(measure_rotating_set(d));
       for (const int b : d.members) {
         int image = 0;
         through_images(axes, Vec(bodies.x[std::size_t(b)] - d.centre), image);
@@ -848,7 +849,8 @@ void GrainSystem<dim>::begin_fixed_motions(double h) {
       d.centre_velocity = vc;
       for (const int b : d.members) {
         int image = 0;
-        bodies.v[std::size_t(b)] = vc + D::spin_cross(ws, through_images(axes, Vec(bodies.x[std::size_t(b)] - d.centre), image));
+        bodies.v[std::size_t(b)] =
+            vc + D::spin_cross(ws, through_images(axes, Vec(bodies.x[std::size_t(b)] - d.centre), image));
         if (image != 0) bodies.v[std::size_t(b)][0] += image * jump;
         bodies.omega[std::size_t(b)] = ws;
       }
@@ -860,7 +862,8 @@ void GrainSystem<dim>::begin_fixed_motions(double h) {
       v[k] = m.free[k] ? v[k] + h * (gravity[k] + d.inverse_mass * load[k]) : fraction_of(m) * m.velocity[k];
     for (const int b : d.members) {
       bodies.v[std::size_t(b)] = v;
-      if (lees && member_image_[std::size_t(b)] != 0) bodies.v[std::size_t(b)][0] += member_image_[std::size_t(b)] * jump;
+      if (lees && member_image_[std::size_t(b)] != 0)
+        bodies.v[std::size_t(b)][0] += member_image_[std::size_t(b)] * jump;
       bodies.omega[std::size_t(b)] = Spin::Zero();
     }
   }
@@ -951,9 +954,9 @@ void GrainSystem<dim>::setup_driven_contacts() {
       if (d.tilt != Vec::Zero()) r -= d.shift;  // from the point where the set's A is block diagonal
     }
     if (e_set && e_set->rotates) {  // the other set's lever arm, likewise (a wheel's from its c + shift)
-      k.rb += periodic_.any()
-                  ? through_images(set_image_axes(e_set->group), Vec(bodies.x[std::size_t(hd.b)] - e_set->centre), image)
-                  : Vec(bodies.x[std::size_t(hd.b)] - e_set->centre);
+      k.rb += periodic_.any() ? through_images(set_image_axes(e_set->group),
+                                               Vec(bodies.x[std::size_t(hd.b)] - e_set->centre), image)
+                              : Vec(bodies.x[std::size_t(hd.b)] - e_set->centre);
       if (e_set->tilt != Vec::Zero()) k.rb -= e_set->shift;
     }
     for (int l = 0; l < dim; ++l) {
@@ -1083,8 +1086,9 @@ void GrainSystem<dim>::place_rotating_sets(double h) {
       bodies.x[b] = d.moved[i];
       int image = 0;
       bodies.v[b] = d.centre_velocity +
-                    D::spin_cross(bodies.omega[b], periodic_.any() ? offset_in(periodic_, axes, s, Vec(d.moved[i] - d.centre), image)
-                                                                   : Vec(d.moved[i] - d.centre));
+                    D::spin_cross(bodies.omega[b],
+                                  periodic_.any() ? offset_in(periodic_, axes, s, Vec(d.moved[i] - d.centre), image)
+                                                  : Vec(d.moved[i] - d.centre));
       if (image != 0) bodies.v[b][0] += image * periodic_.jump_speed();
     }
   }

@@ -176,7 +176,8 @@ inline T rigid_zero(const Mat& a, const T& pt, const T& ut) {
 // the end.
 inline Eigen::Matrix<double, 1, 1> rigid_coulomb(const Eigen::Matrix<double, 1, 1>& a,
                                                  const Eigen::Matrix<double, 1, 1>& pt,
-                                                 const Eigen::Matrix<double, 1, 1>& ut, double limit, double slip_floor) {
+                                                 const Eigen::Matrix<double, 1, 1>& ut, double limit,
+                                                 double slip_floor) {
   // 2D: w_tt = 0, q = u_t
   Eigen::Matrix<double, 1, 1> p;
   if (!(limit > 0.0)) return rigid_zero(a, pt, ut);

@@ -974,7 +974,8 @@ int GrainSystem<dim>::solve_contacts(double h, double tolerance, StepReport& rep
         double speeds = v[a].norm() + omega[a].norm() * ra.norm();
         speeds += b >= 0 ? v[b].norm() + omega[b].norm() * k.rb.norm() : k.rb.norm();
         if (lees_jump) speeds += std::abs(lees_jump[c]);
-        pt = detail::rigid_coulomb(k.w_tt_inverse, TangentVec(p.template tail<dim - 1>()), ut, k.mu * pn, 1e-12 * speeds);
+        pt = detail::rigid_coulomb(k.w_tt_inverse, TangentVec(p.template tail<dim - 1>()), ut, k.mu * pn,
+                                   1e-12 * speeds);
       } else {
         pt = disk_local_solve(k.w_tt_inverse, TangentVec(p.template tail<dim - 1>() - k.w_tt_inverse * ut), k.mu * pn);
       }

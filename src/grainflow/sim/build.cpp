@@ -440,7 +440,9 @@ void set_periodic(const Case& c, const grains::PeriodicBox<dim>& box, grains::Gr
         if (c.grains[i].fixed && g < tags.size() && c.fixed_set_tag(i) == tags[g])
           throw Error(e.message(),
                       c.source + ": grains[" + std::to_string(i) + "]" +
-                          (!c.grains[i].free.empty() ? ".free" : c.grains[i].free_rotation ? ".free_rotation" : "") +
+                          (!c.grains[i].free.empty()   ? ".free"
+                           : c.grains[i].free_rotation ? ".free_rotation"
+                                                       : "") +
                           " (with key periodic)",
                       e.hint());
     }

@@ -50,7 +50,8 @@ void PeriodicCase::describe(config::Visitor& v) {
           {.unit = "1/s",
            .doc = "Lees-Edwards boundaries (homogeneous simple shear, x and y periodic, and z in 3D, no walls, "
                   "grains only; fixed grain sets are met through the sheared images, without a velocity along y "
-                  "(free only along x or z, or rotating), their centres inside periodic.y): the images across the y faces are shifted along x by "
+                  "(free only along x or z, or rotating), their centres inside periodic.y): the images across the y "
+                  "faces are shifted along x by "
                   "shear_rate L_y t (mod L_x) and move at +-shear_rate L_y, so the box follows u = shear_rate "
                   "(y - y_mid) e_x; "
                   "monitors.csv then has the box's mean stress (stress_*, kinetic_stress_*, compression "
@@ -335,7 +336,8 @@ void CouplingCase::describe(config::Visitor& v) {
                   "h >= 3 d; verified in 3D only (docs/coupling.md, \"Dense grains at the semi-resolved scale\")"});
   v.choice("drag_linearisation", drag_linearisation, {"picard", "newton"},
            {.doc = "how the drag law's dependence on the slip speed s (fluid against grain) enters a step: picard "
-                   "takes beta(s) at the step's start and holds it (light grains or sets at their drag balance, beta dt / m >> 1, can "
+                   "takes beta(s) at the step's start and holds it (light grains or sets at their drag balance, beta "
+                   "dt / m >> 1, can "
                    "then ring from step to step); newton takes its tangent along the slip, beta (1 + k) implicit "
                    "and -beta k s explicit on both sides, k = d ln beta / d ln s (the same steady states, the "
                    "momentum exchange as exact); staggered scheme with implicit grain drag only (docs/coupling.md, "
@@ -582,8 +584,9 @@ void Case::validate() const {
         for (int a = 0; a < int(d); ++a)  // (dry: the grains' images, GrainSystem::check_fixed_motions)
           if (fluid.enabled() && (dim == 2 || a != axis) &&
               ((a == 0 && !periodic.x.empty()) || (a == 1 && !periodic.y.empty()) || (a == 2 && !periodic.z.empty())))
-            fail(*this, k + "free_rotation", std::string("is given in a box periodic along ") + plane[a] +
-                                                 ", in the set's plane of rotation, with a fluid",
+            fail(*this, k + "free_rotation",
+                 std::string("is given in a box periodic along ") + plane[a] +
+                     ", in the set's plane of rotation, with a fluid",
                  "a freely rotating set in a periodic box with a fluid is not supported (the fluid's torque on "
                  "it takes its grains' offsets without the images): make the box not periodic across the plane "
                  "of rotation");
