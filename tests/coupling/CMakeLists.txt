@@ -29,6 +29,9 @@ gf_add_test(fixed_set_force_tests SOURCES test_fixed_sets.cpp LIBS grainflow::co
 # A fixed set with free axes in a fluid: a porous plate's terminal velocity, a held load, a floor, the
 # momentum exchange (test_free_sets.cpp, a few seconds of CPU).
 gf_add_test(free_set_tests SOURCES test_free_sets.cpp LIBS grainflow::coupling)
+# Free sets across the faces of a periodic box with a fluid: a set straddling a face against the same set away from
+# it, the exact-momentum kick across the face, a restart (test_free_sets_periodic.cpp, a few seconds of CPU).
+gf_add_test(free_set_periodic_tests SOURCES test_free_sets_periodic.cpp LIBS grainflow::coupling)
 # A freely rotating fixed set in a fluid: a rotor's drag balance and spin-down, a plate hinged far away
 # against the translating set, a hinged flap's equilibrium, the angular momentum exchange
 # (test_rotating_sets.cpp, a few seconds of CPU).

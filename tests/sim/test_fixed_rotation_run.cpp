@@ -128,9 +128,12 @@ TEST(FixedRotationRun, BadKeysAreNamed) {
   // docs/coupling.md): accepted at load
   EXPECT_NO_THROW(sim::load_case_text(vane_2d, "vane.toml", {"fluid.mesh=\"channel.msh\"", "grains[0].free=[\"y\"]"}));
   // periodic across its plane of rotation: dry accepted at load (session 22: through the images,
-  // GrainSystem::check_fixed_motions), with a fluid refused (the fluid's torque takes no images)
+  // GrainSystem::check_fixed_motions), with a fluid too since session 23 (the fluid's torque takes the images:
+  // GrainSystem::fixed_set_offset; tests/coupling/test_free_sets_periodic.cpp), free along the periodic axis too
   EXPECT_NO_THROW(sim::load_case_text(vane_2d, "vane.toml", {"periodic.x=[0.0, 0.04]"}));
-  expect({"periodic.x=[0.0, 0.04]", "fluid.mesh=\"channel.msh\""}, "grains[0].free_rotation", "periodic along x");
+  EXPECT_NO_THROW(sim::load_case_text(vane_2d, "vane.toml", {"periodic.x=[0.0, 0.04]", "fluid.mesh=\"channel.msh\""}));
+  EXPECT_NO_THROW(sim::load_case_text(
+      vane_2d, "vane.toml", {"periodic.x=[0.0, 0.04]", "fluid.mesh=\"channel.msh\"", "grains[0].free=[\"x\"]"}));
 }
 
 // 3D through the case file: a row of spheres along z turning about y (rotation_axis = "y") through its
@@ -252,13 +255,9 @@ TEST(FixedRotationRun, BadTiltedAxesAreNamed) {
   EXPECT_NE(off.find("grains[0].angular_velocity"), std::string::npos) << off;
   EXPECT_NE(off.find("off the rotation axis"), std::string::npos) << off;
   // a tilted axis in a box periodic along z: dry accepted at load since session 22 (through the images), with
-  // a fluid refused
+  // a fluid since session 23 (the coupling's arms through the images: GrainSystem::fixed_set_offset)
   EXPECT_NO_THROW(sim::load_case_text(tilted_rod, "rod.toml", {"periodic.z=[-0.01, 0.02]"}));
-  const std::string periodic = error_of([&] {
-    sim::load_case_text(tilted_rod, "rod.toml", {"periodic.z=[-0.01, 0.02]", "fluid.mesh=\"box.msh\""});
-  });
-  EXPECT_NE(periodic.find("grains[0].free_rotation"), std::string::npos) << periodic;
-  EXPECT_NE(periodic.find("periodic along z"), std::string::npos) << periodic;
+  EXPECT_NO_THROW(sim::load_case_text(tilted_rod, "rod.toml", {"periodic.z=[-0.01, 0.02]", "fluid.mesh=\"box.msh\""}));
   // about z in a box periodic along z: accepted, as before
   EXPECT_NO_THROW(sim::load_case_text(tilted_rod, "rod.toml",
                                       {"periodic.z=[-0.01, 0.02]", "grains[0].rotation_axis=\"z\"",

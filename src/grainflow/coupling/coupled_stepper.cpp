@@ -910,7 +910,7 @@ void CoupledStepper<dim>::driven_set_pressure_coupling(double dt, double theta) 
       double volume_moment = 0.0, stiffness = 0.0;  // S and sum_q beta_q |r_q,perp|^2
       for (std::size_t q = 0; q < kappa_grain_.size(); ++q)
         if (g.bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag) {
-          const double lever = Dim<dim>::spin_cross(n, Point(x_[q] - c)).squaredNorm();
+          const double lever = Dim<dim>::spin_cross(n, g.fixed_set_offset(group, Point(x_[q] - c))).squaredNorm();
           volume_moment += (law_weight_[q] - shell_blend_[q]) * volume_[q] * lever;
           stiffness += beta_stiff_[q] * lever;
         }
@@ -928,7 +928,7 @@ void CoupledStepper<dim>::driven_set_pressure_coupling(double dt, double theta) 
         for (std::size_t q = 0; q < kappa_grain_.size(); ++q)
           if (g.bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag) {
             volume += (law_weight_[q] - shell_blend_[q]) * volume_[q];
-            cross += beta_stiff_[q] * Dim<dim>::spin_cross(n, Point(x_[q] - c));
+            cross += beta_stiff_[q] * Dim<dim>::spin_cross(n, g.fixed_set_offset(group, Point(x_[q] - c)));
           }
         for (int k = 0; k < dim; ++k)
           if (!motion->free[static_cast<std::size_t>(k)]) cross[k] = 0.0;
@@ -1221,6 +1221,15 @@ void CoupledStepper<dim>::hold_driven_sets(double dt, double theta, const std::v
   for (int group = 0; group < n_groups; ++group) {
     const auto* motion = g.fixed_motion(group);
     if (!motion || !(motion->any_free() || motion->free_rotation)) continue;
+    // In a plain periodic box the set's lever arms go through the images (GrainSystem::fixed_set_offset);
+    // a Lees-Edwards box (the case file refuses it with a fluid) has no fluid written for its sheared images.
+    if (g.periodic().lees_edwards)
+      throw Error(fixed_set_name(group) +
+                      (motion->free_rotation ? ", a freely rotating fixed set," : ", a fixed set with free axes,") +
+                      " is in a Lees-Edwards box with a fluid",
+                  "free fixed set in a fluid",
+                  "the fluid coupling has no sheared images: give the grains a plain periodic box (no Lees-Edwards "
+                  "shear) or impose the set's motion (leave out its `free` and `free_rotation`)");
     const auto tag = static_cast<unsigned char>(group + 1);
     for (std::size_t q = 0; q < force_.size(); ++q)
       if (bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag &&
@@ -1255,8 +1264,9 @@ void CoupledStepper<dim>::hold_driven_sets(double dt, double theta, const std::v
       const Point c_predicted = predicted ? predicted_rotation_centre_[static_cast<std::size_t>(group)] : c;
       for (std::size_t q = 0; q < force_.size(); ++q) {
         if (bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] != tag) continue;
-        const Point r = centres[q] - c;
-        const Point arm = predicted ? Point(0.5 * (r + ((*predicted)[q] - c_predicted))) : r;
+        const Point r = g.fixed_set_offset(group, Point(centres[q] - c));  // through the images (periodic)
+        const Point arm =
+            predicted ? Point(0.5 * (r + g.fixed_set_offset(group, Point((*predicted)[q] - c_predicted)))) : r;
         torque += n.dot(Dim<dim>::cross_to_spin(arm, force_[q]) + torque_[q]);
         const Point lever = Dim<dim>::spin_cross(n, r);  // n x r, of length |r_perp|
         stiffness += beta_stiff_[q] * lever.squaredNorm();
@@ -1274,7 +1284,7 @@ void CoupledStepper<dim>::hold_driven_sets(double dt, double theta, const std::v
         if (sums.mass > 0.0) a = dt * sums.beta / sums.mass;
         for (std::size_t q = 0; q < force_.size(); ++q)
           if (bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag)
-            cross += beta_stiff_[q] * Dim<dim>::spin_cross(n, Point(centres[q] - c));
+            cross += beta_stiff_[q] * Dim<dim>::spin_cross(n, g.fixed_set_offset(group, Point(centres[q] - c)));
         cross *= theta * dt;
         report.max_implicit_factor = std::max(report.max_implicit_factor, a);
       }
@@ -1392,8 +1402,11 @@ void CoupledStepper<dim>::sum_fixed_sets(const std::vector<Point>& centres) {
     if (!g.bodies.fixed[b]) continue;
     const std::size_t group = g.bodies.fixed[b] - 1u;
     fixed_force_[group] += force_[q];
-    const Point about = rotating_report_[group] ? rotating_report_centre_[group] : g.bodies.x[b];
-    fixed_torque_[group] += Dim<dim>::cross_to_spin(centres[q] - about, force_[q]) + torque_[q];
+    // (a rotating set's arm through the images, as its motion's: GrainSystem::fixed_set_offset)
+    const Point arm = rotating_report_[group] ? g.fixed_set_offset(static_cast<int>(group),
+                                                                   Point(centres[q] - rotating_report_centre_[group]))
+                                              : Point(centres[q] - g.bodies.x[b]);
+    fixed_torque_[group] += Dim<dim>::cross_to_spin(arm, force_[q]) + torque_[q];
   }
 }
 
@@ -1454,7 +1467,8 @@ void CoupledStepper<dim>::give_backward_euler_impulse(double dt) {
       const auto* motion = g.fixed_motion(group);
       if (motion && motion->free_rotation) {
         const Spin dw = g.bodies.omega[b] - body_omega_start_[b];
-        change = Dim<dim>::spin_cross(dw, Point(x_[q] - rotating_centre_[static_cast<std::size_t>(group)]));
+        change = Dim<dim>::spin_cross(
+            dw, g.fixed_set_offset(group, Point(x_[q] - rotating_centre_[static_cast<std::size_t>(group)])));
         if (motion->any_free()) change += wheel_dv[static_cast<std::size_t>(group)];  // a wheel: P dv_c too
       } else {
         if (!motion || !motion->any_free()) continue;

@@ -154,6 +154,14 @@ typename GrainSystem<dim>::Vec GrainSystem<dim>::through_images(const std::array
   return offset_in(periodic_, axes, periodic_.lees_edwards ? periodic_.shift(boundaries.time) : 0.0, d, image);
 }
 
+template <int dim>
+typename GrainSystem<dim>::Vec GrainSystem<dim>::fixed_set_offset(int group, const Vec& d) const {
+  const FixedMotion* const m = fixed_motion(group);
+  if (!m || !m->driven() || !periodic_.any()) return d;
+  int image = 0;
+  return through_images(set_image_axes(group), d, image);
+}
+
 // The mass-weighted mean of the members' centres; in a periodic box, where some member's offset from the
 // first (from `near`, a pivot, where given) goes through the images, the first's centre plus the mean of
 // the offsets, moved into the box (Lees-Edwards: through the sheared images; not near a pivot)

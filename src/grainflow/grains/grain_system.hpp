@@ -428,6 +428,12 @@ class GrainSystem {
   // state; throws for a group that does not rotate freely (the fluid coupling's rotating sets).
   Vec fixed_set_rotation_centre(int group) const;
   double fixed_set_inertia(int group) const;
+  // A free set's offset d = x - c of one of its points x from a point c of it (its centre), moved to its
+  // nearest image along the axes its own lever arms and centre take through the images (docs/grains.md,
+  // "Free sets in periodic boxes"; in a Lees-Edwards box through the sheared images at this time): the
+  // lever arm the grain side uses, for the fluid coupling's torques and stiffness. d itself outside a
+  // periodic box, for a group that is not a free set, and where d is its own nearest image.
+  Vec fixed_set_offset(int group, const Vec& d) const;
 
   std::size_t n_bodies() const { return bodies.size(); }
   std::size_t n_particles() const { return particles.size(); }

@@ -561,8 +561,6 @@ void Case::validate() const {
         if (dim == 2 && !(n[0] == 0 && n[1] == 0 && n[2] > 0))
           fail(*this, k + "rotation_axis", "= " + n_text + " in a 2D case",
                "a 2D set turns about z (the plane's normal): remove rotation_axis");
-        // the coordinate axis it is (+-e_k; -1: a tilted axis)
-        const int axis = dim == 2 ? 2 : n[1] == 0 && n[2] == 0 ? 0 : n[0] == 0 && n[2] == 0 ? 1 : n[0] == 0 && n[1] == 0 ? 2 : -1;
         if (dim == 3 && g.angular_velocity.size() == 3) {  // along the axis (to 1e-9 of its length: typed decimals)
           const double w[3] = {g.angular_velocity[0], g.angular_velocity[1], g.angular_velocity[2]};
           const double along = (w[0] * n[0] + w[1] * n[1] + w[2] * n[2]) / (n_norm * n_norm);
@@ -580,16 +578,6 @@ void Case::validate() const {
             if (x != 0)
               fail(*this, k + "velocity", "is not 0 on a set turning about a pivot",
                    "a pivot (a hinge) does not move: remove velocity");
-        const char* plane[] = {"x", "y", "z"};
-        for (int a = 0; a < int(d); ++a)  // (dry: the grains' images, GrainSystem::check_fixed_motions)
-          if (fluid.enabled() && (dim == 2 || a != axis) &&
-              ((a == 0 && !periodic.x.empty()) || (a == 1 && !periodic.y.empty()) || (a == 2 && !periodic.z.empty())))
-            fail(*this, k + "free_rotation",
-                 std::string("is given in a box periodic along ") + plane[a] +
-                     ", in the set's plane of rotation, with a fluid",
-                 "a freely rotating set in a periodic box with a fluid is not supported (the fluid's torque on "
-                 "it takes its grains' offsets without the images): make the box not periodic across the plane "
-                 "of rotation");
         if (fluid.enabled() && !g.free.empty()) {  // a wheel in a fluid (GrainSystem::begin_fixed_motions)
           bool along_free = false, along_imposed = false;
           static const char* names[] = {"x", "y", "z"};
@@ -612,15 +600,6 @@ void Case::validate() const {
                    "a set with free axes moves as one body without rotation: remove angular_velocity (or set "
                    "free_rotation)");
         const std::string key = g.free.empty() ? "free_rotation" : "free";
-        const auto periodic_axis = [&](const std::string& a) {
-          return (a == "x" && !periodic.x.empty()) || (a == "y" && !periodic.y.empty()) ||
-                 (a == "z" && !periodic.z.empty());
-        };
-        for (const auto& a : g.free)  // (dry: the set moves as one body, its grains wrap one by one)
-          if (fluid.enabled() && periodic_axis(a))
-            fail(*this, k + "free", "= \"" + a + "\" is a periodic axis ([periodic] " + a + "), with a fluid",
-                 "a set free along a periodic axis with a fluid is not supported: impose its velocity along " + a +
-                     " (remove it from free), or make the box not periodic along it");
         for (std::size_t j = 0; j < grains.size(); ++j)
           if (j != i && grains[j].fixed && fixed_set_tag(j) == fixed_set_tag(i))
             fail(*this, k + "tag", "= \"" + fixed_set_tag(i) + "\" is also grains[" + std::to_string(j) +

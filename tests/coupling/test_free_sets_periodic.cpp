@@ -1,0 +1,455 @@
+// Free sets (fixed sets with free axes and/or free_rotation) in a periodic box with a fluid (docs/coupling.md,
+// "Free sets in a fluid", *In a periodic box*). The set's bodies wrap one by one through the periodic faces, so
+// a set straddling a face has members on both sides of the box; its lever arms r_q = x_q - c, which the
+// coupling uses for the fluid's torque on it, its rotational stiffness b, the wheel's cross term C, the pressure
+// coupling's moment S and the exact-momentum kick dw n x r_q, are taken through the images as the grain side's
+// (GrainSystem::fixed_set_offset). Before session 23 the coupling took x_q - c directly: a member across the
+// face had an arm one period long (the case file refused these sets with a fluid).
+//
+// The set-up of the 2D tests: a liquid periodic along x and y, 2 x 2 cm, 16 x 16 cells (h = 1.25 mm; Stokes, no
+// gravity; nothing but the set drives it), and the heavy-ended row of test_wheel_momentum.cpp (8 disks d = 0.3
+// mm, 0.5 mm apart along x, the left half glass, the right half steel: its centre of mass 0.83 mm right of its
+// disks' middle, so that translation and rotation couple through the drag, C != 0), driven by a load L and a
+// torque T. Twice: once in the middle of the box ("away") and once moved by half the box along x, so that its
+// disks' middle is 0.3 mm right of the face x = 0 and three of its disks lie across it, at x near 2 cm
+// ("straddling"). A translation by 8 cells maps the structured mesh onto itself, so both runs are the same
+// problem, up to the round-off of the positions (|x| ~ 1e-2 m: 2e-18 m) and of the mesh's nodes.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <string>
+
+#include "grainflow/core/error.hpp"
+#include "grainflow/coupling/coupled_stepper.hpp"
+#include "grainflow/mesh/mesh.hpp"
+
+using namespace grainflow;
+using namespace grainflow::coupling;
+
+namespace {
+
+constexpr double rho_f = 1000.0, mu = 1e-2, rho_s = 2500.0, rho_heavy = 8000.0, r = 1.5e-4;
+constexpr double L = 0.02;       // the box's period along x and y
+constexpr double offset = 3e-4;  // the straddling row's disks' middle, right of x = 0
+constexpr int cells = 16;
+using Motion = grains::GrainSystem<2>::FixedMotion;
+
+double cross(const Vec<2>& a, const Vec<2>& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+// d moved to its nearest image in the periodic box (for the test's own comparisons)
+Vec<2> nearest(Vec<2> d) {
+  for (int k = 0; k < 2; ++k) {
+    while (d[k] > 0.5 * L) d[k] -= L;
+    while (d[k] < -0.5 * L) d[k] += L;
+  }
+  return d;
+}
+
+enum class Kind { translating, rotating, wheel };
+const char* kind_name(Kind k) {
+  return k == Kind::translating ? "free x, y" : k == Kind::rotating ? "free rotation" : "wheel (free x, y, rotation)";
+}
+
+Motion motion_of(Kind kind, const Vec<2>& load, double torque) {
+  Motion m;
+  if (kind != Kind::rotating) {
+    m.free[0] = m.free[1] = true;
+    m.load = load;
+  }
+  if (kind != Kind::translating) {
+    m.free_rotation = true;
+    m.torque = torque;
+  }
+  return m;
+}
+
+// The liquid periodic along x and y, its grains' box the fluid's, the row added with its disks' middle at
+// (x0, 0.5 L) (wrapped into [0, L)).
+struct PeriodicLiquid {
+  mesh::Mesh<2> m = mesh::structured_box<2>(Vec<2>::Zero(), Vec<2>(L, L), {cells, cells});
+  fluid::Solver<2> fluid;
+  grains::GrainSystem<2> grains;
+  static fluid::Parameters<2> liquid() {
+    fluid::Parameters<2> fp;
+    fp.density = rho_f;
+    fp.viscosity = mu;
+    fp.stokes = true;
+    return fp;
+  }
+  PeriodicLiquid(double x0, const Motion& motion) : fluid(m, liquid()) {
+    fluid.set_periodic("left", "right", Vec<2>(L, 0.0));
+    fluid.set_periodic("bottom", "top", Vec<2>(0.0, L));
+    grains.gravity = Vec<2>::Zero();
+    for (int k = 0; k < 8; ++k) {
+      double x = x0 + (k - 3.5) * 5e-4;
+      if (x < 0.0) x += L;
+      grains.set_fixed_group(grains.add_grain(Vec<2>(x, 0.5 * L), r, k < 4 ? rho_s : rho_heavy, 0), 0);
+    }
+    grains.set_fixed_motion(0, motion);
+    grains::PeriodicBox<2> box;
+    box.axis = {true, true};
+    box.lo = Vec<2>::Zero();
+    box.hi = Vec<2>(L, L);
+    grains.set_periodic(box);
+  }
+};
+
+struct State {
+  Vec<2> c, v, force;
+  double w, torque;
+};
+State state_of(const PeriodicLiquid& run, const CoupledStepper<2>& stepper) {
+  return {run.grains.fixed_set_position(0), run.grains.fixed_set_velocity(0), stepper.fixed_fluid_force()[0],
+          run.grains.fixed_set_angular_velocity(0), stepper.fixed_fluid_torque()[0][0]};
+}
+
+}  // namespace
+
+// (i) The straddling set moves as the same set away from the face. For each kind of free set (free along the
+// periodic axes x, y without rotation; rotating freely about its centre of mass, its centre imposed at rest;
+// both: a wheel) and both schemes (staggered; predictor-corrector, whose corrector takes the mean of the start's
+// and the predicted lever arms), 30 steps of 10 ms from rest under L = (0.5, -1) 2.9e-3 N/m (a tenth of the row's
+// weight, as test_wheel_momentum.cpp's) and T = 1e-6 N m/m (max(a, b) about 8 at the first step: the implicit
+// drag matters). At every step the two runs' set centres (the straddling one's moved back by half the box,
+// through the images), velocities, angular velocities and the fluid's force and torque on the set (the report,
+// the torque about the centre of mass) agree to 1e-9 of their largest value over the run: the two problems are
+// the same up to the 2e-18 m round-off of the positions and the mesh's nodes, which the 30 steps' coupled
+// solves carry (each a direct factorisation of the same matrix up to a renumbering of its nodes, whose
+// round-off differs) to well below that; 1e-9 leaves three decades above the measured 1e-13 to 1e-12 and is
+// five decades below what a lever arm one period off gives.
+// Measured (2026-12-15; staggered, predictor-corrector): free x, y: v 2.4e-15, 1.7e-15, F 1.1e-14, 1.2e-14; rotor:
+// w 1.3e-14, 2.3e-14, T 1.2e-14, 1.5e-14; wheel: v 5.1e-15, 2.3e-15, w 7.1e-14, 5.3e-14, T 3.4e-14, 2.6e-14;
+// centres within 1.2e-17 m. Breaking it (each alone, the rest with the images): all the coupling's arms x_q - c
+// taken directly (the coupling before session 23): the rotor's w 0.87, 0.68, the wheel's 12, 20 (fails); the
+// corrector's predicted arm alone: the rotor's w 1.8e2, the wheel's 1.8e2 (predictor-corrector fails); the pressure
+// coupling's S and C alone: the rotor's w 2.4e-6, 5.4e-6, the wheel's 2.0e-5, 3.8e-5 (fails); the report's torque
+// arm alone: T 7.5, 18 (fails). The translating set has no lever arm in its coupling and agreed before too (the
+// case file refused it all the same: tests/sim/test_fixed_rotation_run.cpp).
+TEST(FreeSetInAPeriodicFluid, SetAcrossThePeriodicFaceMovesAsTheSameSetAwayFromIt) {
+  const Vec<2> load = Vec<2>(0.5, -1.0) * 2.9e-3;
+  const double torque = 1e-6, dt = 0.01;
+  for (const Kind kind : {Kind::translating, Kind::rotating, Kind::wheel})
+    for (const CouplingScheme scheme : {CouplingScheme::staggered, CouplingScheme::predictor_corrector}) {
+      const Motion motion = motion_of(kind, load, torque);
+      PeriodicLiquid away(0.5 * L + offset, motion), across(offset, motion);
+      CoupledParameters cp;
+      cp.drag = DragLaw::di_felice;
+      cp.scheme = scheme;
+      CoupledStepper<2> a(away.grains, away.fluid, away.m, cp), b(across.grains, across.fluid, across.m, cp);
+      std::vector<State> sa, sb;
+      double factor = 0.0;
+      for (int s = 0; s < 30; ++s) {
+        const auto ra = a.step(dt), rb = b.step(dt);
+        ASSERT_EQ(ra.n_outside_mesh, 0);
+        ASSERT_EQ(rb.n_outside_mesh, 0);
+        if (s == 0) factor = ra.max_implicit_factor;
+        sa.push_back(state_of(away, a));
+        sb.push_back(state_of(across, b));
+      }
+      double v_max = 0.0, w_max = 0.0, f_max = 0.0, t_max = 0.0, travel = 0.0;
+      for (const State& x : sa) {
+        v_max = std::max(v_max, x.v.norm()), w_max = std::max(w_max, std::abs(x.w));
+        f_max = std::max(f_max, x.force.norm()), t_max = std::max(t_max, std::abs(x.torque));
+        travel = std::max(travel, nearest(x.c - sa.front().c).norm());
+      }
+      double dc = 0.0, dv = 0.0, dw = 0.0, df = 0.0, dtq = 0.0;
+      for (std::size_t s = 0; s < sa.size(); ++s) {
+        dc = std::max(dc, nearest(sb[s].c + Vec<2>(0.5 * L, 0.0) - sa[s].c).norm());
+        // (the rotor's centre is at rest, its velocity round-off: compared to its rim's speed, |w| 2 mm)
+        dv = std::max(dv, (sb[s].v - sa[s].v).norm() / std::max(v_max, 2e-3 * w_max));
+        if (kind != Kind::translating) dw = std::max(dw, std::abs(sb[s].w - sa[s].w) / w_max);
+        df = std::max(df, (sb[s].force - sa[s].force).norm() / f_max);
+        if (kind != Kind::translating) dtq = std::max(dtq, std::abs(sb[s].torque - sa[s].torque) / t_max);
+      }
+      std::printf(
+          "[periodic free set] %s, %s: max(a, b) = %.2f at step 1; |v| up to %.3e m/s, |w| up to %.3f rad/s, "
+          "travel %.2e m; worst across - away: centre %.1e m, v %.1e, w %.1e, F %.1e, T %.1e (of the largest)\n",
+          kind_name(kind), std::string(coupling_scheme_name(scheme)).c_str(), factor, v_max, w_max, travel, dc, dv, dw,
+          df, dtq);
+      EXPECT_GT(factor, 1.0);  // the implicit drag matters
+      if (kind != Kind::rotating) {
+        EXPECT_GT(v_max, 1e-5) << kind_name(kind);  // it moves
+      }
+      if (kind != Kind::translating) {
+        EXPECT_GT(w_max, 0.1) << kind_name(kind);  // it turns
+      }
+      EXPECT_LT(dc, 1e-9 * std::max(travel, r)) << kind_name(kind);
+      EXPECT_LT(dv, 1e-9) << kind_name(kind);
+      EXPECT_LT(dw, 1e-9) << kind_name(kind);
+      EXPECT_LT(df, 1e-9) << kind_name(kind);
+      EXPECT_LT(dtq, 1e-9) << kind_name(kind);
+    }
+}
+
+// (i) in 3D. Four spheres (d = 1 mm, 1.2 mm apart along z, two of 1050 and two of 2000 kg/m^3: the centre of mass
+// 0.37 mm off their middle, as test_wheel_momentum.cpp's) rotating about x, in a liquid periodic along x, y and z
+// (1.6 cm cube, 8^3 cells of 2 mm, 6 tetrahedra each; Stokes, no gravity), under a torque 2e-11 N m about x and,
+// as a wheel (free x, y, z), a load (1, -2, 0) 3e-6 N; a rotor (its centre imposed at rest) and the wheel, both
+// schemes, 15 steps of 10 ms. Away: the spheres' middle at (0.44, 0.5, 0.5) B + 0.3 mm e_z; across: moved by half
+// the box along z, so that the middle is 0.3 mm above the face z = 0 and two spheres lie across it (the plane of
+// rotation y-z crosses the face). Asserted as in (i), 1e-9 of the largest value (the same round-off argument: a
+// translation by 4 cells maps the mesh onto itself). Measured (staggered, predictor-corrector): rotor w 3.0e-15,
+// 2.3e-15, T 5.3e-15, 2.3e-15; wheel v 4.0e-14, 1.2e-13, w 8.2e-14, 3.8e-13, T 2.5e-13, 1.6e-12. Without the images
+// (the coupling's arms x_q - c taken directly): the rotor's w 0.79, 0.73, the wheel's 9.2, 12 (fails).
+TEST(FreeSetInAPeriodicFluid, SetAcrossThePeriodicFaceMovesAsTheSameSetAwayFromItIn3D) {
+  static constexpr double B = 0.016, r3 = 5e-4, dt = 0.01;
+  const Vec<3> load = Vec<3>(1.0, -2.0, 0.0) * 3e-6;
+  const double torque = 2e-11;
+  struct Cube {
+    mesh::Mesh<3> m = mesh::structured_box<3>(Vec<3>::Zero(), Vec<3>(B, B, B), {8, 8, 8});
+    fluid::Solver<3> fluid;
+    grains::GrainSystem<3> grains;
+    static fluid::Parameters<3> liquid() {
+      fluid::Parameters<3> fp;
+      fp.density = rho_f;
+      fp.viscosity = mu;
+      fp.stokes = true;
+      return fp;
+    }
+    Cube(double z0, const grains::GrainSystem<3>::FixedMotion& motion) : fluid(m, liquid()) {
+      fluid.set_periodic("left", "right", Vec<3>(B, 0.0, 0.0));
+      fluid.set_periodic("bottom", "top", Vec<3>(0.0, B, 0.0));
+      fluid.set_periodic("back", "front", Vec<3>(0.0, 0.0, B));
+      grains.gravity = Vec<3>::Zero();
+      for (int k = 0; k < 4; ++k) {
+        double z = z0 + (k - 1.5) * 1.2e-3;
+        if (z < 0.0) z += B;
+        grains.set_fixed_group(grains.add_grain(Vec<3>(0.44 * B, 0.5 * B, z), r3, k < 2 ? 1050.0 : 2000.0, 0), 0);
+      }
+      grains.set_fixed_motion(0, motion);
+      grains::PeriodicBox<3> box;
+      box.axis = {true, true, true};
+      box.lo = Vec<3>::Zero();
+      box.hi = Vec<3>(B, B, B);
+      grains.set_periodic(box);
+    }
+  };
+  const auto nearest3 = [](Vec<3> d) {
+    for (int k = 0; k < 3; ++k) {
+      while (d[k] > 0.5 * B) d[k] -= B;
+      while (d[k] < -0.5 * B) d[k] += B;
+    }
+    return d;
+  };
+  for (const bool wheel : {false, true})
+    for (const CouplingScheme scheme : {CouplingScheme::staggered, CouplingScheme::predictor_corrector}) {
+      grains::GrainSystem<3>::FixedMotion motion;
+      motion.free_rotation = true;
+      motion.rotation_axis = 0;
+      motion.torque = torque;
+      if (wheel) {
+        motion.free[0] = motion.free[1] = motion.free[2] = true;
+        motion.load = load;
+      }
+      Cube away(0.5 * B + 3e-4, motion), across(3e-4, motion);
+      CoupledParameters cp;
+      cp.drag = DragLaw::di_felice;
+      cp.scheme = scheme;
+      CoupledStepper<3> a(away.grains, away.fluid, away.m, cp), b(across.grains, across.fluid, across.m, cp);
+      double v_max = 0.0, w_max = 0.0, f_max = 0.0, t_max = 0.0, dc = 0.0, dv = 0.0, dw = 0.0, df = 0.0, dtq = 0.0;
+      struct S {
+        Vec<3> c, v, f, t;
+        double w;
+      };
+      std::vector<S> sa, sb;
+      for (int s = 0; s < 15; ++s) {
+        ASSERT_EQ(a.step(dt).n_outside_mesh, 0);
+        ASSERT_EQ(b.step(dt).n_outside_mesh, 0);
+        sa.push_back({away.grains.fixed_set_position(0), away.grains.fixed_set_velocity(0), a.fixed_fluid_force()[0],
+                      a.fixed_fluid_torque()[0], away.grains.fixed_set_angular_velocity(0)});
+        sb.push_back({across.grains.fixed_set_position(0), across.grains.fixed_set_velocity(0),
+                      b.fixed_fluid_force()[0], b.fixed_fluid_torque()[0],
+                      across.grains.fixed_set_angular_velocity(0)});
+        v_max = std::max(v_max, sa.back().v.norm()), w_max = std::max(w_max, std::abs(sa.back().w));
+        f_max = std::max(f_max, sa.back().f.norm()), t_max = std::max(t_max, sa.back().t.norm());
+      }
+      for (std::size_t s = 0; s < sa.size(); ++s) {
+        dc = std::max(dc, nearest3(sb[s].c + Vec<3>(0.0, 0.0, 0.5 * B) - sa[s].c).norm());
+        dv = std::max(dv, (sb[s].v - sa[s].v).norm() / std::max(v_max, 2e-3 * w_max));  // (rotor: its rim's speed)
+        dw = std::max(dw, std::abs(sb[s].w - sa[s].w) / w_max);
+        df = std::max(df, (sb[s].f - sa[s].f).norm() / f_max);
+        dtq = std::max(dtq, (sb[s].t - sa[s].t).norm() / t_max);
+      }
+      std::printf(
+          "[periodic free set 3D] %s, %s: |v| up to %.3e m/s, |w| up to %.3f rad/s; worst across - away: centre "
+          "%.1e m, v %.1e, w %.1e, F %.1e, T %.1e (of the largest)\n",
+          wheel ? "wheel (free x, y, z, rotation about x)" : "rotor about x",
+          std::string(coupling_scheme_name(scheme)).c_str(), v_max, w_max, dc, dv, dw, df, dtq);
+      EXPECT_GT(w_max, 1e-3);  // it turns
+      EXPECT_LT(dc, 1e-9 * r3);
+      EXPECT_LT(dv, 1e-9);
+      EXPECT_LT(dw, 1e-9);
+      EXPECT_LT(df, 1e-9);
+      EXPECT_LT(dtq, 1e-9);
+    }
+}
+
+namespace {
+// The fluid's node masses int rho eps_h N_i (the row sums of its mass matrix, exact P1 products; each copy of a
+// periodic node its own, as CoupledStepper::give_backward_euler_impulse weighs its kick), as test_wheel_momentum.cpp.
+std::vector<double> node_masses(const mesh::Mesh<2>& m, const std::vector<double>& eps) {
+  std::vector<double> mass(std::size_t(m.n_nodes()), 0.0);
+  for (int e = 0; e < m.n_simplices(); ++e) {
+    const auto& s = m.simplices()[std::size_t(e)];
+    double sum = 0.0;
+    for (int i : s) sum += eps[std::size_t(i)];
+    for (int i : s) mass[std::size_t(i)] += rho_f * m.measure(e) * (sum + eps[std::size_t(i)]) / 12.0;
+  }
+  return mass;
+}
+}  // namespace
+
+// (ii) Exact momentum across the face. The straddling wheel (free x, y and free_rotation) and the straddling
+// rotor (free rotation alone) with exact_momentum (staggered), L and T as in (i), dt = 10 ms, 15 steps, each step
+// also taken without the option from the same state, as
+// WheelExactMomentum.FluidReceivesExactlyTheReactionOfTheWheelsDrag does: the kick (the difference of the two fluid
+// velocity fields, weighted by the node masses, each copy of a periodic node its own) has the linear momentum (along
+// the free axes) of what the implicit drag took from the set's translation, dt (L + F) - M dv_c, and the moment about
+// c, sum_i (x_i - c) x m_i du_i with the node's arm through the images (the kick's nodes lie on both sides of the face,
+// as the set's grains), of what it took from its rotation, dt (T + T_F) - I dw, to 1e-9 of it (an algebraic identity;
+// PCM's P1 shares reproduce x, so the moment of a grain's kick is its lever arm's; the tolerance of the test away from
+// the faces). Not checked here: the balance over the next step, which loses the part kicked onto a periodic image node
+// (the next solve keeps its source's velocity: docs/coupling.md, "Exact per step"; a limitation of the transfer, not of
+// the set). Measured: the wheel 9.7e-12 (momentum), 3.5e-11 (moment); the rotor 2.6e-12 (moment). Breaking it: all the
+// coupling's arms taken directly: the moment 1.6 and 1.1 (fails); the kick's arm dw n x r_q alone: 21 and 10, the
+// run diverging (w 527 and 4578 rad/s); the report's torque arm alone: 0.99, 0.99 (fails).
+TEST(FreeSetInAPeriodicFluid, KickOfASetAcrossTheFaceIsWhatItsImplicitDragTook) {
+  const Vec<2> load = Vec<2>(0.5, -1.0) * 2.9e-3;
+  const double torque = 1e-6, dt = 0.01;
+  for (const Kind kind : {Kind::wheel, Kind::rotating}) {
+    const Motion motion = motion_of(kind, load, torque);
+    PeriodicLiquid run(offset, motion);
+    double mass = 0.0;
+    for (std::size_t b = 0; b < run.grains.n_bodies(); ++b) mass += 1.0 / run.grains.bodies.inverse_mass[b];
+    const Vec<2> free_mask = kind == Kind::wheel ? Vec<2>(1.0, 1.0) : Vec<2>::Zero();
+    const Vec<2> set_load = kind == Kind::wheel ? load : Vec<2>::Zero();
+    CoupledParameters exact, plain;
+    exact.drag = plain.drag = DragLaw::di_felice;
+    exact.exact_momentum = true;
+    CoupledStepper<2> with(run.grains, run.fluid, run.m, exact);
+    CoupledStepper<2> without(run.grains, run.fluid, run.m, plain);
+    double worst_linear = 0.0, worst_moment = 0.0, w_end = 0.0;
+    int across = 0;  // steps with members on both sides of x = 0
+    for (int s = 0; s < 15; ++s) {
+      const std::string grains_start = run.grains.snapshot();
+      const std::vector<double> u0 = run.fluid.velocity(), p0 = run.fluid.pressure();
+      const Vec<2> c = run.grains.fixed_set_position(0), vc = run.grains.fixed_set_velocity(0);
+      const double w0 = run.grains.fixed_set_angular_velocity(0);
+      bool left = false, right = false;
+      for (std::size_t b = 0; b < run.grains.n_bodies(); ++b)
+        (run.grains.bodies.x[b].x() < 0.5 * L ? left : right) = true;
+      if (left && right) ++across;
+      without.step(dt);
+      const std::vector<double> u_plain = run.fluid.velocity();
+      run.grains.restore(grains_start);
+      run.fluid.set_state(u0, p0);
+      const auto report = with.step(dt);
+      ASSERT_EQ(report.n_outside_mesh, 0);
+      const Vec<2> dv = (run.grains.fixed_set_velocity(0) - vc).cwiseProduct(free_mask);
+      const double dw = run.grains.fixed_set_angular_velocity(0) - w0;
+      const auto masses = node_masses(run.m, run.fluid.porosity());
+      Vec<2> kick = Vec<2>::Zero();
+      double kick_moment = 0.0;
+      for (int i = 0; i < run.m.n_nodes(); ++i) {
+        const auto k = std::size_t(i);
+        const Vec<2> du = masses[k] * Vec<2>(run.fluid.velocity()[2 * k] - u_plain[2 * k],
+                                             run.fluid.velocity()[2 * k + 1] - u_plain[2 * k + 1]);
+        kick += du;
+        kick_moment += cross(nearest(run.m.nodes()[k] - c), du);
+      }
+      const Vec<2> taken = (dt * (set_load + with.fixed_fluid_force()[0]) - mass * dv).cwiseProduct(free_mask);
+      const double taken_moment =
+          dt * (torque + with.fixed_fluid_torque()[0][0]) - run.grains.fixed_set_inertia(0) * dw;
+      // (the rotor's centre is imposed: its kick's linear momentum is what its rotation's drag change gives,
+      // sum_q dt beta_q dw n x r_q, with no balance of its own; the moment is its identity)
+      if (kind == Kind::wheel)
+        worst_linear = std::max(worst_linear, (kick.cwiseProduct(free_mask) - taken).norm() / taken.norm());
+      worst_moment = std::max(worst_moment, std::abs(kick_moment - taken_moment) / std::abs(taken_moment));
+      w_end = run.grains.fixed_set_angular_velocity(0);
+    }
+    std::printf(
+        "[periodic free set, exact momentum] %s across the face (%d of 15 steps with members on both sides): the "
+        "kick's momentum against what the implicit drag took %.1e, its moment about c %.1e; w = %.3f rad/s\n",
+        kind_name(kind), across, worst_linear, worst_moment, w_end);
+    EXPECT_EQ(across, 15) << kind_name(kind);  // the test is about the face
+    EXPECT_LT(worst_linear, 1e-9) << kind_name(kind);
+    EXPECT_LT(worst_moment, 1e-9) << kind_name(kind);
+    EXPECT_GT(std::abs(w_end), 0.1) << kind_name(kind);  // it turns
+  }
+}
+
+// (iii) A restart across the face, bit for bit: the straddling wheel with exact_momentum (its kick uses the held
+// centre and the arms through the images), 10 steps of 5 ms, a checkpoint (grains and fluid), 10 more; against
+// a run loaded from the checkpoint (its fixed motion and periodic box set again, as sim/build.cpp does) and
+// stepped 10 times: the bodies' positions, velocities, angular velocities and the fluid's velocity and pressure
+// equal to the last bit (nothing of the set's images is state beyond the checkpoint: the images are taken from
+// the positions each step). (A guard: it passes with the arms taken directly too, deterministic all the same.)
+TEST(FreeSetInAPeriodicFluid, WheelAcrossTheFaceRestartsBitForBit) {
+  const Vec<2> load = Vec<2>(0.5, -1.0) * 2.9e-3;
+  const double torque = 1e-6, dt = 5e-3;
+  const Motion motion = motion_of(Kind::wheel, load, torque);
+  CoupledParameters cp;
+  cp.drag = DragLaw::di_felice;
+  cp.exact_momentum = true;
+  PeriodicLiquid straight(offset, motion);
+  std::stringstream checkpoint;
+  {
+    CoupledStepper<2> stepper(straight.grains, straight.fluid, straight.m, cp);
+    for (int s = 0; s < 10; ++s) stepper.step(dt);
+    straight.grains.save(checkpoint);
+    straight.fluid.save(checkpoint);
+    for (int s = 0; s < 10; ++s) stepper.step(dt);
+  }
+  PeriodicLiquid restarted(offset, motion);
+  restarted.grains.load(checkpoint);
+  grains::PeriodicBox<2> box;
+  box.axis = {true, true};
+  box.lo = Vec<2>::Zero();
+  box.hi = Vec<2>(L, L);
+  restarted.grains.set_periodic(box);
+  restarted.grains.set_fixed_motion(0, motion);
+  restarted.fluid.load(checkpoint);
+  {
+    CoupledStepper<2> stepper(restarted.grains, restarted.fluid, restarted.m, cp);
+    for (int s = 0; s < 10; ++s) stepper.step(dt);
+  }
+  bool left = false, right = false;
+  for (std::size_t b = 0; b < straight.grains.n_bodies(); ++b)
+    (straight.grains.bodies.x[b].x() < 0.5 * L ? left : right) = true;
+  EXPECT_TRUE(left && right);  // still across the face
+  EXPECT_GT(std::abs(straight.grains.fixed_set_angular_velocity(0)), 0.1);
+  for (std::size_t b = 0; b < straight.grains.n_bodies(); ++b) {
+    EXPECT_EQ(straight.grains.bodies.x[b], restarted.grains.bodies.x[b]) << b;
+    EXPECT_EQ(straight.grains.bodies.v[b], restarted.grains.bodies.v[b]) << b;
+    EXPECT_EQ(straight.grains.bodies.omega[b], restarted.grains.bodies.omega[b]) << b;
+  }
+  EXPECT_EQ(straight.fluid.velocity(), restarted.fluid.velocity());
+  EXPECT_EQ(straight.fluid.pressure(), restarted.fluid.pressure());
+}
+
+// (iv) A Lees-Edwards box has no fluid written for its sheared images: CoupledStepper refuses a free set in one
+// (the case file refuses Lees-Edwards with a fluid altogether), naming the set.
+TEST(FreeSetInAPeriodicFluid, LeesEdwardsBoxWithAFreeSetIsRefusedNamingTheSet) {
+  PeriodicLiquid run(0.5 * L + offset, motion_of(Kind::rotating, Vec<2>::Zero(), 1e-6));
+  grains::PeriodicBox<2> box;
+  box.axis = {true, true};
+  box.lo = Vec<2>::Zero();
+  box.hi = Vec<2>(L, L);
+  box.lees_edwards = true;
+  box.shear_rate = 1.0;
+  run.grains.set_periodic(box);
+  CoupledParameters cp;
+  cp.drag = DragLaw::di_felice;
+  CoupledStepper<2> stepper(run.grains, run.fluid, run.m, cp);
+  stepper.set_fixed_set_names({"the set \"rotor\""});
+  try {
+    stepper.step(0.01);
+    ADD_FAILURE() << "not refused";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("rotor"), std::string::npos) << what;
+    EXPECT_NE(what.find("Lees-Edwards"), std::string::npos) << what;
+  }
+}
