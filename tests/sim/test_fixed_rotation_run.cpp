@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <numbers>
 #include <string>
 
@@ -21,6 +22,7 @@
 #include "grainflow/io/vtk_read.hpp"
 #include "grainflow/sim/case.hpp"
 #include "grainflow/sim/simulation.hpp"
+#include "periodic_channel.hpp"
 #include "run_test_support.hpp"
 
 using namespace grainflow;
@@ -337,4 +339,70 @@ tag = "rod"
     const double l0 = (d0.points[i + 1] - d0.points[i]).norm();
     EXPECT_NEAR((d1.points[i + 1] - d1.points[i]).norm(), l0, 1e-12 * l0);
   }
+}
+
+// A free wheel across the periodic face of a coupled channel, through the case file (session 23: refused with a
+// fluid before; docs/coupling.md, "Free sets in a fluid", *In a periodic box*). Four glass beads (d = 1 mm, 1.1 mm
+// apart, d/h = 0.5: unresolved) in a row along x whose middle is 0.2 mm right of the face x = 0 (two beads at x
+// near 2 cm), free along x and y and rotating freely under 1e-7 N m/m, sinking in the water of the channel
+// periodic along x (test_periodic_run.cpp's, tests/sim/periodic_channel.hpp), 0.03 s at 2 ms, checkpoints every
+// 0.015 s; cut at 0.015 s and restarted to 0.03 s: the checkpoint and the last grain output byte for byte, the wheel
+// turned and sank, its centre's reported x within the box, its members still across the face. Against the same
+// wheel half the channel away from the face (its beads at x + 1 cm): its sinking speed at 0.03 s within 5% (the
+// unstructured mesh under it differs: measured 1.4%, 0.0857 against 0.0869 m/s), and |w| at most 5 rad/s at the
+// outputs (the fluid's torque from the mesh's kinks dominates the 1e-7 N m/m: measured up to 1.21 rad/s across, 0.45
+// away). Before session 23 the case file let this run (its periodicity comes from the fluid mesh, not [periodic],
+// which the old refusals read) with the arms x_q - c taken directly: it spun up to 128 rad/s (main's binary at
+// 6c39de5, measured), which fails the bound.
+TEST(FixedRotationRun, CoupledWheelAcrossThePeriodicFaceRunsAndRestartsBitForBit) {
+  const std::string text = std::string(R"(dim = 2
+[time]
+dt = 2e-3
+end = 0.03
+[output]
+interval = 0.015
+checkpoint_interval = 0.015
+[[materials]]
+name = "glass"
+density = 2500.0
+[[grains]]
+generator = "csv"
+file = "wheel.csv"
+material = "glass"
+fixed = true
+free = ["x", "y"]
+free_rotation = true
+torque = 1e-7
+tag = "wheel"
+)") + test_support::channel_floor_and_fluid;
+  const std::string path = test_support::write_channel("periodic-wheel", text);
+  std::ofstream(path.substr(0, path.size() - std::string("case.toml").size()) + "wheel.csv")
+      << "x,y,r\n0.01855,0.01,5e-4\n0.01965,0.01,5e-4\n0.00075,0.01,5e-4\n0.00185,0.01,5e-4\n";
+  const std::string away_path = test_support::write_channel("periodic-wheel-away", text);
+  std::ofstream(away_path.substr(0, away_path.size() - std::string("case.toml").size()) + "wheel.csv")
+      << "x,y,r\n0.00855,0.01,5e-4\n0.00965,0.01,5e-4\n0.01075,0.01,5e-4\n0.01185,0.01,5e-4\n";
+  const std::string away = scratch("periodic-wheel-away");
+  sim::run_case(sim::load_case(away_path), quiet(away));
+  const std::string a = scratch("periodic-wheel-straight"), b = scratch("periodic-wheel-restarted");
+  sim::run_case(sim::load_case(path), quiet(a));
+  sim::run_case(sim::load_case(path, {"time.end=0.015"}), quiet(b));
+  sim::restart_run(b, {"time.end=0.03"}, quiet(b));
+  expect_same_bytes(a + "/checkpoint.bin", b + "/checkpoint.bin");
+  const auto ea = io::read_pvd(a + "/grains.pvd"), eb = io::read_pvd(b + "/grains.pvd");
+  ASSERT_EQ(ea.size(), eb.size());
+  expect_same_bytes(io::resolve_pvd_file(a + "/grains.pvd", ea.back()),
+                    io::resolve_pvd_file(b + "/grains.pvd", eb.back()));
+  const auto m = io::read_monitor_csv(a + "/monitors.csv");
+  EXPECT_GT(std::abs(m.column("angle_wheel").back()), 1e-4);  // it turned
+  EXPECT_LT(m.column("velocity_wheel_y").back(), -1e-3);      // it sinks
+  const auto m_away = io::read_monitor_csv(away + "/monitors.csv");
+  const double sink = m.column("velocity_wheel_y").back(), sink_away = m_away.column("velocity_wheel_y").back();
+  EXPECT_NEAR(sink, sink_away, 0.05 * std::abs(sink_away));
+  for (double w : m.column("angular_velocity_wheel")) EXPECT_LT(std::abs(w), 5.0);
+  const double x = m.column("position_wheel_x").back();
+  EXPECT_TRUE(x >= 0.0 && x < 0.02) << x;
+  const auto g = io::read_vtp(io::resolve_pvd_file(a + "/grains.pvd", ea.back()));
+  bool left = false, right = false;
+  for (std::size_t i = 0; i < g.points.size(); ++i) (g.points[i].x() < 0.01 ? left : right) = true;
+  EXPECT_TRUE(left && right);  // still across the face
 }
