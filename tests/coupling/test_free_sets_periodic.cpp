@@ -453,3 +453,177 @@ TEST(FreeSetInAPeriodicFluid, LeesEdwardsBoxWithAFreeSetIsRefusedNamingTheSet) {
     EXPECT_NE(what.find("Lees-Edwards"), std::string::npos) << what;
   }
 }
+
+// (ii') The balance over whole steps across the face (review RH2, session 23): the straddling wheel of (ii) with
+// exact_momentum, L and T as in (i), dt = 10 ms, 15 steps, each a plain step. Per step the fluid's discrete
+// momentum change (its node masses int rho eps_h N_i at the step's porosity, each copy of a periodic node its own)
+// plus the wheel's, M dv_c, is dt L along the free axes, to 1e-10 of dt |L| (the tolerance of
+// WheelExactMomentum.FluidReceivesExactlyTheReactionOfTheWheelsDrag away from the faces: an algebraic identity).
+// From the second step on this is the next solve's balance of the kick: a kick on an image node makes the field
+// non-periodic there (|u_image - u_source| up to 2.9e-3 m/s after a kick, asserted > 0: the test covers it), and
+// the next solve carries it (the image's mass rows join its source's, with the image's own old velocity), so no
+// part of it is lost. What did break it (measured 3.2e-4 of dt |L| a step before session 23's review, 2.8e-12
+// with the fix) was the option's adjoint pressure force: each copy of a periodic node had its own lumped gradient
+// G_i = int N_i grad p_h / V_i, while the fluid's rows and the porosity take the copies as one node; the copies'
+// integrals are now summed over their summed volume (CoupledStepper::evaluate_fluid_fields, exact_momentum).
+TEST(FreeSetInAPeriodicFluid, WheelAcrossTheFaceBalancesMomentumOverEveryStep) {
+  const Vec<2> load = Vec<2>(0.5, -1.0) * 2.9e-3;
+  const double torque = 1e-6, dt = 0.01;
+  PeriodicLiquid run(offset, motion_of(Kind::wheel, load, torque));
+  double mass = 0.0;
+  for (std::size_t b = 0; b < run.grains.n_bodies(); ++b) mass += 1.0 / run.grains.bodies.inverse_mass[b];
+  CoupledParameters exact;
+  exact.drag = DragLaw::di_felice;
+  exact.exact_momentum = true;
+  CoupledStepper<2> stepper(run.grains, run.fluid, run.m, exact);
+  const std::vector<int> sources = run.fluid.periodic_sources();
+  double worst = 0.0, image_jump = 0.0;
+  int across = 0;
+  for (int s = 0; s < 15; ++s) {
+    const std::vector<double> u0 = run.fluid.velocity();
+    const Vec<2> vc = run.grains.fixed_set_velocity(0);
+    ASSERT_EQ(stepper.step(dt).n_outside_mesh, 0);
+    bool left = false, right = false;
+    for (std::size_t b = 0; b < run.grains.n_bodies(); ++b)
+      (run.grains.bodies.x[b].x() < 0.5 * L ? left : right) = true;
+    if (left && right) ++across;
+    const auto masses = node_masses(run.m, run.fluid.porosity());
+    const std::vector<double>& u = run.fluid.velocity();
+    Vec<2> fluid_change = Vec<2>::Zero();
+    for (std::size_t k = 0; k < masses.size(); ++k) {
+      fluid_change += masses[k] * Vec<2>(u[2 * k] - u0[2 * k], u[2 * k + 1] - u0[2 * k + 1]);
+      if (sources[k] >= 0) {
+        const auto j = static_cast<std::size_t>(sources[k]);
+        image_jump = std::max(image_jump, std::hypot(u[2 * k] - u[2 * j], u[2 * k + 1] - u[2 * j + 1]));
+      }
+    }
+    worst = std::max(
+        worst, (fluid_change + mass * (run.grains.fixed_set_velocity(0) - vc) - dt * load).norm() / (dt * load.norm()));
+  }
+  std::printf(
+      "[periodic free set, exact momentum, whole steps] wheel across the face (%d of 15 steps): worst "
+      "|dP_fluid + M dv_c - dt L| / (dt |L|) = %.1e; |u_image - u_source| after a kick up to %.1e m/s\n",
+      across, worst, image_jump);
+  EXPECT_EQ(across, 15);
+  EXPECT_GT(image_jump, 1e-4);  // kicks on image nodes happen (the field is 1e-3 m/s)
+  EXPECT_LT(worst, 1e-10);
+}
+
+// (ii'') The same for free grains (no set) at the periodic face, so it is the transfer's, not the set's: two heavy
+// disks (d = 0.3 mm, 8000 kg/m^3) in the liquid of (i), one 0.1 mm right of x = 0 thrown at (-1, 0.4) cm/s (it
+// crosses the face in the first step: its shares go to the image nodes at x = L), one 1.1 mm right of it (in the
+// first column of elements, on the source nodes at x = 0) thrown at (0.5, 1) cm/s; and the same pair half a box
+// away. exact_momentum, dt = 10 ms (a = beta dt / m = 2.9), 15 steps: per step |dP_fluid + dP_grains| below 1e-10
+// of the grains' initial momentum (the tolerance of Momentum.FluidPlusGrainsConserveMomentumPerStepWithStiffDrag...,
+// whose grains stay away from the faces). Measured 4.6e-13 and 2.6e-13 (at the face), 5.7e-13 (away); with each
+// copy's own pressure gradient (before the review's fix) 3.8e-3 at the face, all of it the pressure part
+// dt (int p_h grad eps_h + sum_g F_p,g) (measured equal to the imbalance), 5.7e-13 away.
+TEST(FreeSetInAPeriodicFluid, FreeGrainsAtTheFaceBalanceMomentumPerStep) {
+  const double dt = 0.01, h = L / cells;
+  for (const double x0 : {1e-4, 0.5 * L + 1e-4}) {
+    PeriodicLiquid run(0.5 * L, Motion{});  // (its row is not used: a fresh grain system below)
+    grains::GrainSystem<2> grains;
+    grains.gravity = Vec<2>::Zero();
+    grains.add_grain(Vec<2>(x0, 0.5 * L + 3e-4), r, rho_heavy, 0, Vec<2>(-0.01, 0.004));
+    grains.add_grain(Vec<2>(x0 + 1e-3, 0.3 * L), r, rho_heavy, 0, Vec<2>(0.005, 0.01));
+    if (x0 < 0.5 * L) {
+      ASSERT_LT(x0 + 1e-3, h);  // both centres in the first column of elements (on the face's nodes)
+    }
+    grains::PeriodicBox<2> box;
+    box.axis = {true, true};
+    box.lo = Vec<2>::Zero();
+    box.hi = Vec<2>(L, L);
+    grains.set_periodic(box);
+    CoupledParameters cp;
+    cp.drag = DragLaw::di_felice;
+    cp.exact_momentum = true;
+    CoupledStepper<2> stepper(grains, run.fluid, run.m, cp);
+    double initial = 0.0, factor = 0.0, worst = 0.0;
+    for (std::size_t b = 0; b < grains.n_bodies(); ++b)
+      initial += grains.bodies.v[b].norm() / grains.bodies.inverse_mass[b];
+    for (int s = 0; s < 15; ++s) {
+      const std::vector<double> u0 = run.fluid.velocity();
+      Vec<2> before = Vec<2>::Zero(), after = Vec<2>::Zero();
+      for (std::size_t b = 0; b < grains.n_bodies(); ++b) before += grains.bodies.v[b] / grains.bodies.inverse_mass[b];
+      const auto report = stepper.step(dt);
+      ASSERT_EQ(report.n_outside_mesh, 0);
+      if (s == 0) factor = report.max_implicit_factor;
+      for (std::size_t b = 0; b < grains.n_bodies(); ++b) after += grains.bodies.v[b] / grains.bodies.inverse_mass[b];
+      const auto masses = node_masses(run.m, run.fluid.porosity());
+      const std::vector<double>& u = run.fluid.velocity();
+      Vec<2> fluid_change = Vec<2>::Zero();
+      for (std::size_t k = 0; k < masses.size(); ++k)
+        fluid_change += masses[k] * Vec<2>(u[2 * k] - u0[2 * k], u[2 * k + 1] - u0[2 * k + 1]);
+      worst = std::max(worst, (fluid_change + after - before).norm() / initial);
+    }
+    std::printf(
+        "[periodic transfer, exact momentum] free grains %s the face (a = %.2f): worst |dP_fluid + dP_grains| "
+        "/ P_0 = %.1e\n",
+        x0 < 0.5 * L ? "at" : "away from", factor, worst);
+    EXPECT_GT(factor, 1.0);  // the implicit drag matters
+    EXPECT_LT(worst, 1e-10) << "x0 = " << x0;
+  }
+}
+
+// (ii'') in 3D: two spheres (d = 1 mm, 8000 kg/m^3) in the triply periodic cube of the 3D test above (1.6 cm,
+// 8^3 cells of 2 mm, Stokes), one 0.2 mm above z = 0 thrown at (0.4, 0.2, -1) cm/s (it crosses the face in the first
+// step), one 1.6 mm above it thrown along +z, and the same pair half a box away; exact_momentum, dt = 10 ms, 10 steps:
+// per step |dP_fluid + dP_grains| below 1e-10 of the grains' initial momentum (the node masses
+// rho |e| (sum eps + eps_i) / 20 on a tetrahedron). Measured 1.5e-13 at the face, 1.5e-13 away; with each copy's own
+// pressure gradient (before the review's fix) 2.2e-4 at the face (fails), 1.5e-13 away.
+TEST(FreeSetInAPeriodicFluid, FreeGrainsAtTheFaceBalanceMomentumPerStepIn3D) {
+  static constexpr double B = 0.016, r3 = 5e-4, dt = 0.01;
+  for (const double z0 : {2e-4, 0.5 * B + 2e-4}) {
+    const auto m = mesh::structured_box<3>(Vec<3>::Zero(), Vec<3>(B, B, B), {8, 8, 8});
+    fluid::Parameters<3> fp;
+    fp.density = rho_f;
+    fp.viscosity = mu;
+    fp.stokes = true;
+    fluid::Solver<3> fluid(m, fp);
+    fluid.set_periodic("left", "right", Vec<3>(B, 0.0, 0.0));
+    fluid.set_periodic("bottom", "top", Vec<3>(0.0, B, 0.0));
+    fluid.set_periodic("back", "front", Vec<3>(0.0, 0.0, B));
+    grains::GrainSystem<3> grains;
+    grains.gravity = Vec<3>::Zero();
+    grains.add_grain(Vec<3>(0.44 * B, 0.5 * B, z0), r3, rho_heavy, 0, Vec<3>(0.004, 0.002, -0.01));
+    grains.add_grain(Vec<3>(0.3 * B, 0.6 * B, z0 + 1.6e-3), r3, rho_heavy, 0, Vec<3>(0.0, 0.0, 0.01));
+    grains::PeriodicBox<3> box;
+    box.axis = {true, true, true};
+    box.lo = Vec<3>::Zero();
+    box.hi = Vec<3>(B, B, B);
+    grains.set_periodic(box);
+    CoupledParameters cp;
+    cp.drag = DragLaw::di_felice;
+    cp.exact_momentum = true;
+    CoupledStepper<3> stepper(grains, fluid, m, cp);
+    double initial = 0.0, worst = 0.0;
+    for (std::size_t b = 0; b < grains.n_bodies(); ++b)
+      initial += grains.bodies.v[b].norm() / grains.bodies.inverse_mass[b];
+    for (int s = 0; s < 10; ++s) {
+      const std::vector<double> u0 = fluid.velocity();
+      Vec<3> before = Vec<3>::Zero(), after = Vec<3>::Zero();
+      for (std::size_t b = 0; b < grains.n_bodies(); ++b) before += grains.bodies.v[b] / grains.bodies.inverse_mass[b];
+      ASSERT_EQ(stepper.step(dt).n_outside_mesh, 0);
+      for (std::size_t b = 0; b < grains.n_bodies(); ++b) after += grains.bodies.v[b] / grains.bodies.inverse_mass[b];
+      const std::vector<double>& eps = fluid.porosity();
+      const std::vector<double>& u = fluid.velocity();
+      Vec<3> fluid_change = Vec<3>::Zero();
+      for (int e = 0; e < m.n_simplices(); ++e) {
+        const auto& sx = m.simplices()[std::size_t(e)];
+        double sum = 0.0;
+        for (int i : sx) sum += eps[std::size_t(i)];
+        for (int i : sx) {
+          const auto k = std::size_t(i);
+          fluid_change += rho_f * m.measure(e) * (sum + eps[k]) / 20.0 *
+                          Vec<3>(u[3 * k] - u0[3 * k], u[3 * k + 1] - u0[3 * k + 1], u[3 * k + 2] - u0[3 * k + 2]);
+        }
+      }
+      worst = std::max(worst, (fluid_change + after - before).norm() / initial);
+    }
+    std::printf(
+        "[periodic transfer 3D, exact momentum] free grains %s the face: worst |dP_fluid + dP_grains| / P_0 = "
+        "%.1e\n",
+        z0 < 0.5 * B ? "at" : "away from", worst);
+    EXPECT_LT(worst, 1e-10) << "z0 = " << z0;
+  }
+}

@@ -110,8 +110,9 @@ struct ClosedBox {
 // its pressure rows to int p_h grad eps_h, which the option's adjoint pressure force returns), driven by a load
 // L = (0.5, -1) 2.9e-3 N/m (a tenth of its weight) and a torque T = 1e-6 N m/m, exact_momentum, dt = 10 ms
 // (max(a, b) = 7.9 at the first step, report.max_implicit_factor), 15 steps; the row stays away from the periodic
-// faces (their image nodes keep their part of a kick: docs/coupling.md, "Exact per step"; with ten times the load
-// it crossed them and the balance failed there by 7e-3, measured). Per step:
+// faces (with ten times the load it crossed them and the balance failed there by 7e-3 until session 23, from the
+// adjoint pressure gradient at the periodic nodes' copies, not from the kick: 8.9e-14 with the review RH2's fix;
+// the moment check below takes the nodes' arms without the images, test_free_sets_periodic.cpp's with). Per step:
 //  - linear: the fluid's discrete momentum change plus the wheel's, M dv_c, is dt L, to 1e-10 of dt |L|
 //    (an algebraic identity: round-off and the fluid's own iteration, one Stokes solve);
 //  - angular: the kick alone, measured as the difference between the same step taken with and without the option
@@ -643,9 +644,10 @@ struct FourSpheresInACube {
 // kick's moment about c along the axis, n . sum_i (x_i - c) x m_i du_i, = dt (T + T_F) - I dw to 1e-9 (the fluid's
 // node masses int rho eps N_i: |e| (sum eps + eps_i) / 20 on a tetrahedron). The row stays within 2.5 mm of the
 // periodic faces' image nodes' elements (with the row 1.5 mm apart and drifting in z, its end reached them after 9
-// steps and the balance failed there by 5e-6: their part of the kick is not handed to the source nodes, as
-// docs/coupling.md says). Measured: 7.0e-13 and 8.8e-14. Breaking it: the kick without P dv_c fails both (0.57, 9.3),
-// the kick without dw n x r_q too (2.2e-2, 8.4).
+// steps and the balance failed there by 5e-6, measured in session 19; session 23 found the cause of such misses in
+// 2D, the adjoint pressure gradient at the periodic nodes' copies, and fixed it: docs/coupling.md, "Exact per
+// step", *Periodic faces*; not re-measured in 3D). Measured: 7.0e-13 and 8.8e-14. Breaking it: the kick without P dv_c
+// fails both (0.57, 9.3), the kick without dw n x r_q too (2.2e-2, 8.4).
 TEST(WheelExactMomentum, FluidReceivesExactlyTheReactionOfTheWheelsDragIn3D) {
   constexpr double dt = 0.01;
   FourSpheresInACube setup;

@@ -1029,8 +1029,22 @@ void CoupledStepper<dim>::evaluate_fluid_fields() {
         for (std::size_t c = 0; c < dim; ++c)
           nodal_pressure_gradient_[dim * static_cast<std::size_t>(node) + c] += grad_e[static_cast<Eigen::Index>(c)];
     }
+    // A periodic node's copies are one node of the fluid's rows (an image's rows join its source's) and of
+    // the transfer (phi_i is the copies' sum over their summed volume): its G is their integrals summed over
+    // their summed volume, the same at every copy (each copy's own integral over its own volume, as before
+    // session 23, missed the adjoint at grains near a periodic face by up to 4e-3 of their momentum a step).
+    const auto& copies = pcm_.periodic_nodes();
+    for (std::size_t k = 0; k < copies.image.size(); ++k)
+      for (std::size_t c = 0; c < dim; ++c)
+        nodal_pressure_gradient_[dim * static_cast<std::size_t>(copies.representative[k]) + c] +=
+            nodal_pressure_gradient_[dim * static_cast<std::size_t>(copies.image[k]) + c];
+    const std::vector<double>& node_volume = copies.empty() ? volume : copies.volume;
     for (std::size_t i = 0; i < n_nodes; ++i)
-      for (std::size_t c = 0; c < dim; ++c) nodal_pressure_gradient_[dim * i + c] /= volume[i];
+      for (std::size_t c = 0; c < dim; ++c) nodal_pressure_gradient_[dim * i + c] /= node_volume[i];
+    for (std::size_t k = 0; k < copies.image.size(); ++k)
+      for (std::size_t c = 0; c < dim; ++c)
+        nodal_pressure_gradient_[dim * static_cast<std::size_t>(copies.image[k]) + c] =
+            nodal_pressure_gradient_[dim * static_cast<std::size_t>(copies.representative[k]) + c];
     for (std::size_t q = 0; q < n; ++q) {
       if (law_weight_[q] < 1.0 || shell_blend_[q] > 0.0 || shell_target_[q] > 0.0) continue;
       Point grad_p = Point::Zero();
@@ -1420,9 +1434,11 @@ void CoupledStepper<dim>::give_backward_euler_impulse(double dt) {
   // change over a step is the fluid's discrete momentum change: tests/coupling/test_momentum.cpp).
   // Unresolved law grains only (no penalisation, no shell law). Not handled: a node with a velocity
   // condition gets the kick too, shown in this step's output and overwritten by the next solve (so its
-  // part goes to that boundary, as the drag assembled in its row does), and a periodic image node keeps
-  // its own part instead of handing it to its source, which the next solve then drops: momentum is
-  // exact per step only for grains whose node shares stay off both (test_momentum.cpp).
+  // part goes to that boundary, as the drag assembled in its row does): momentum is exact per step only
+  // for grains whose node shares stay off such nodes (test_momentum.cpp). A periodic image node keeps its
+  // own part, and the next solve carries it (its mass rows join its source's with its own old velocity):
+  // exact there too (test_free_sets_periodic.cpp, with the copies' one pressure gradient of
+  // evaluate_fluid_fields).
   // A wheel (free axes and free_rotation, hold_driven_sets): its drag's change over the step at grain q is
   // -beta_q J_q dV, J_q dV = P dv_c + dw n x r_q (P its free axes, dv_c its centre of mass's velocity change,
   // r_q the lever arm from that centre at the step's start), which its implicit step took as A - M_g =

@@ -224,10 +224,11 @@
 // P dv_c + dw n x r_q) hands the fluid dt beta_q (v_b^{n+1} - v_b^n), through its node shares, as a velocity
 // change of the nodes with the fluid's mass weights int rho eps_h N_i, and its pressure force is the
 // adjoint of the fluid's pressure rows, -V_g sum_i s_gi G_i with G_i = int N_i grad p_h / V_i (instead of
-// -V_g grad p in its element): then the fluid's discrete momentum change plus the grains' is zero to
-// round-off every step in a periodic box, with any sub-steps and contacts, for grains whose node shares
-// stay off periodic image nodes and velocity-condition nodes (give_backward_euler_impulse; tests/coupling/
-// test_momentum.cpp). Refused with the predictor-corrector, explicit grain drag, a steady fluid or BDF2.
+// -V_g grad p in its element; a periodic node's copies one node, their integrals over their summed volume):
+// then the fluid's discrete momentum change plus the grains' is zero to round-off every step in a periodic
+// box, with any sub-steps and contacts, for grains whose node shares stay off velocity-condition nodes
+// (give_backward_euler_impulse; tests/coupling/test_momentum.cpp, test_free_sets_periodic.cpp at the
+// periodic faces). Refused with the predictor-corrector, explicit grain drag, a steady fluid or BDF2.
 // It stays stable (it moves momentum, it adds none) but the slip of a stiffly coupled pair then decays
 // by (1 + A a)/((1 + A)(1 + a)) per step instead of 1/((1 + A)(1 + a)) (a = beta dt / m, A = beta dt /
 // m_fluid of the grain's nodes): each side is implicit only in its own velocity, so an exact exchange
