@@ -910,7 +910,7 @@ void CoupledStepper<dim>::driven_set_pressure_coupling(double dt, double theta) 
       double volume_moment = 0.0, stiffness = 0.0;  // S and sum_q beta_q |r_q,perp|^2
       for (std::size_t q = 0; q < kappa_grain_.size(); ++q)
         if (g.bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag) {
-          const double lever = Dim<dim>::spin_cross(n, Point(x_[q] - c)).squaredNorm();
+          const double lever = Dim<dim>::spin_cross(n, g.fixed_set_offset(group, Point(x_[q] - c))).squaredNorm();
           volume_moment += (law_weight_[q] - shell_blend_[q]) * volume_[q] * lever;
           stiffness += beta_stiff_[q] * lever;
         }
@@ -928,7 +928,7 @@ void CoupledStepper<dim>::driven_set_pressure_coupling(double dt, double theta) 
         for (std::size_t q = 0; q < kappa_grain_.size(); ++q)
           if (g.bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag) {
             volume += (law_weight_[q] - shell_blend_[q]) * volume_[q];
-            cross += beta_stiff_[q] * Dim<dim>::spin_cross(n, Point(x_[q] - c));
+            cross += beta_stiff_[q] * Dim<dim>::spin_cross(n, g.fixed_set_offset(group, Point(x_[q] - c)));
           }
         for (int k = 0; k < dim; ++k)
           if (!motion->free[static_cast<std::size_t>(k)]) cross[k] = 0.0;
@@ -1029,8 +1029,22 @@ void CoupledStepper<dim>::evaluate_fluid_fields() {
         for (std::size_t c = 0; c < dim; ++c)
           nodal_pressure_gradient_[dim * static_cast<std::size_t>(node) + c] += grad_e[static_cast<Eigen::Index>(c)];
     }
+    // A periodic node's copies are one node of the fluid's rows (an image's rows join its source's) and of
+    // the transfer (phi_i is the copies' sum over their summed volume): its G is their integrals summed over
+    // their summed volume, the same at every copy (each copy's own integral over its own volume, as before
+    // session 23, missed the adjoint at grains near a periodic face by up to 4e-3 of their momentum a step).
+    const auto& copies = pcm_.periodic_nodes();
+    for (std::size_t k = 0; k < copies.image.size(); ++k)
+      for (std::size_t c = 0; c < dim; ++c)
+        nodal_pressure_gradient_[dim * static_cast<std::size_t>(copies.representative[k]) + c] +=
+            nodal_pressure_gradient_[dim * static_cast<std::size_t>(copies.image[k]) + c];
+    const std::vector<double>& node_volume = copies.empty() ? volume : copies.volume;
     for (std::size_t i = 0; i < n_nodes; ++i)
-      for (std::size_t c = 0; c < dim; ++c) nodal_pressure_gradient_[dim * i + c] /= volume[i];
+      for (std::size_t c = 0; c < dim; ++c) nodal_pressure_gradient_[dim * i + c] /= node_volume[i];
+    for (std::size_t k = 0; k < copies.image.size(); ++k)
+      for (std::size_t c = 0; c < dim; ++c)
+        nodal_pressure_gradient_[dim * static_cast<std::size_t>(copies.image[k]) + c] =
+            nodal_pressure_gradient_[dim * static_cast<std::size_t>(copies.representative[k]) + c];
     for (std::size_t q = 0; q < n; ++q) {
       if (law_weight_[q] < 1.0 || shell_blend_[q] > 0.0 || shell_target_[q] > 0.0) continue;
       Point grad_p = Point::Zero();
@@ -1221,6 +1235,15 @@ void CoupledStepper<dim>::hold_driven_sets(double dt, double theta, const std::v
   for (int group = 0; group < n_groups; ++group) {
     const auto* motion = g.fixed_motion(group);
     if (!motion || !(motion->any_free() || motion->free_rotation)) continue;
+    // In a plain periodic box the set's lever arms go through the images (GrainSystem::fixed_set_offset);
+    // a Lees-Edwards box (the case file refuses it with a fluid) has no fluid written for its sheared images.
+    if (g.periodic().lees_edwards)
+      throw Error(fixed_set_name(group) +
+                      (motion->free_rotation ? ", a freely rotating fixed set," : ", a fixed set with free axes,") +
+                      " is in a Lees-Edwards box with a fluid",
+                  "free fixed set in a fluid",
+                  "the fluid coupling has no sheared images: give the grains a plain periodic box (no Lees-Edwards "
+                  "shear) or impose the set's motion (leave out its `free` and `free_rotation`)");
     const auto tag = static_cast<unsigned char>(group + 1);
     for (std::size_t q = 0; q < force_.size(); ++q)
       if (bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag &&
@@ -1255,8 +1278,9 @@ void CoupledStepper<dim>::hold_driven_sets(double dt, double theta, const std::v
       const Point c_predicted = predicted ? predicted_rotation_centre_[static_cast<std::size_t>(group)] : c;
       for (std::size_t q = 0; q < force_.size(); ++q) {
         if (bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] != tag) continue;
-        const Point r = centres[q] - c;
-        const Point arm = predicted ? Point(0.5 * (r + ((*predicted)[q] - c_predicted))) : r;
+        const Point r = g.fixed_set_offset(group, Point(centres[q] - c));  // through the images (periodic)
+        const Point arm =
+            predicted ? Point(0.5 * (r + g.fixed_set_offset(group, Point((*predicted)[q] - c_predicted)))) : r;
         torque += n.dot(Dim<dim>::cross_to_spin(arm, force_[q]) + torque_[q]);
         const Point lever = Dim<dim>::spin_cross(n, r);  // n x r, of length |r_perp|
         stiffness += beta_stiff_[q] * lever.squaredNorm();
@@ -1274,7 +1298,7 @@ void CoupledStepper<dim>::hold_driven_sets(double dt, double theta, const std::v
         if (sums.mass > 0.0) a = dt * sums.beta / sums.mass;
         for (std::size_t q = 0; q < force_.size(); ++q)
           if (bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag)
-            cross += beta_stiff_[q] * Dim<dim>::spin_cross(n, Point(centres[q] - c));
+            cross += beta_stiff_[q] * Dim<dim>::spin_cross(n, g.fixed_set_offset(group, Point(centres[q] - c)));
         cross *= theta * dt;
         report.max_implicit_factor = std::max(report.max_implicit_factor, a);
       }
@@ -1392,8 +1416,11 @@ void CoupledStepper<dim>::sum_fixed_sets(const std::vector<Point>& centres) {
     if (!g.bodies.fixed[b]) continue;
     const std::size_t group = g.bodies.fixed[b] - 1u;
     fixed_force_[group] += force_[q];
-    const Point about = rotating_report_[group] ? rotating_report_centre_[group] : g.bodies.x[b];
-    fixed_torque_[group] += Dim<dim>::cross_to_spin(centres[q] - about, force_[q]) + torque_[q];
+    // (a rotating set's arm through the images, as its motion's: GrainSystem::fixed_set_offset)
+    const Point arm = rotating_report_[group] ? g.fixed_set_offset(static_cast<int>(group),
+                                                                   Point(centres[q] - rotating_report_centre_[group]))
+                                              : Point(centres[q] - g.bodies.x[b]);
+    fixed_torque_[group] += Dim<dim>::cross_to_spin(arm, force_[q]) + torque_[q];
   }
 }
 
@@ -1407,9 +1434,11 @@ void CoupledStepper<dim>::give_backward_euler_impulse(double dt) {
   // change over a step is the fluid's discrete momentum change: tests/coupling/test_momentum.cpp).
   // Unresolved law grains only (no penalisation, no shell law). Not handled: a node with a velocity
   // condition gets the kick too, shown in this step's output and overwritten by the next solve (so its
-  // part goes to that boundary, as the drag assembled in its row does), and a periodic image node keeps
-  // its own part instead of handing it to its source, which the next solve then drops: momentum is
-  // exact per step only for grains whose node shares stay off both (test_momentum.cpp).
+  // part goes to that boundary, as the drag assembled in its row does): momentum is exact per step only
+  // for grains whose node shares stay off such nodes (test_momentum.cpp). A periodic image node keeps its
+  // own part, and the next solve carries it (its mass rows join its source's with its own old velocity):
+  // exact there too (test_free_sets_periodic.cpp, with the copies' one pressure gradient of
+  // evaluate_fluid_fields).
   // A wheel (free axes and free_rotation, hold_driven_sets): its drag's change over the step at grain q is
   // -beta_q J_q dV, J_q dV = P dv_c + dw n x r_q (P its free axes, dv_c its centre of mass's velocity change,
   // r_q the lever arm from that centre at the step's start), which its implicit step took as A - M_g =
@@ -1454,7 +1483,8 @@ void CoupledStepper<dim>::give_backward_euler_impulse(double dt) {
       const auto* motion = g.fixed_motion(group);
       if (motion && motion->free_rotation) {
         const Spin dw = g.bodies.omega[b] - body_omega_start_[b];
-        change = Dim<dim>::spin_cross(dw, Point(x_[q] - rotating_centre_[static_cast<std::size_t>(group)]));
+        change = Dim<dim>::spin_cross(
+            dw, g.fixed_set_offset(group, Point(x_[q] - rotating_centre_[static_cast<std::size_t>(group)])));
         if (motion->any_free()) change += wheel_dv[static_cast<std::size_t>(group)];  // a wheel: P dv_c too
       } else {
         if (!motion || !motion->any_free()) continue;
