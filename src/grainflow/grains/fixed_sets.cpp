@@ -382,12 +382,7 @@ void GrainSystem<dim>::validate_free_sets(double overlap_tolerance, const std::v
                                           const std::vector<std::string>& group_names) const {
   const std::vector<unsigned char> driven = driven_bodies();
   if (std::find(driven.begin(), driven.end(), 1) == driven.end()) return;
-  auto set_where = [&](std::size_t p) {
-    const int b = particles.body[p], group = int(bodies.fixed[std::size_t(b)]) - 1;
-    const std::string name = std::size_t(group) < group_names.size() ? "set \"" + group_names[std::size_t(group)] + "\" (" : "";
-    return name + "fixed group " + std::to_string(group) + (name.empty() ? "" : ")") + ", body " + std::to_string(b) +
-           " (grain " + std::to_string(p) + ")";
-  };
+  auto set_where = [&](std::size_t p) { return this->set_where(p, group_names); };
   std::vector<int> fixed_particles;
   double r_max = 0.0;
   for (std::size_t p = 0; p < particles.size(); ++p)
@@ -433,6 +428,143 @@ void GrainSystem<dim>::validate_free_sets(double overlap_tolerance, const std::v
                     "them (move one set; an overlap would be pushed out at its first step)");
     }
   }
+}
+
+template <int dim>
+std::string GrainSystem<dim>::set_where(std::size_t p, const std::vector<std::string>& group_names) const {
+  const int b = particles.body[p], group = int(bodies.fixed[std::size_t(b)]) - 1;
+  const std::string name =
+      std::size_t(group) < group_names.size() ? "set \"" + group_names[std::size_t(group)] + "\" (" : "";
+  return name + "fixed group " + std::to_string(group) + (name.empty() ? "" : ")") + ", body " + std::to_string(b) +
+         " (grain " + std::to_string(p) + ")";
+}
+
+namespace {
+// The faces an overlap goes through, seen from the free set's grain: n[k] the periods along k from the
+// other body (or wall) to its image at the grain (n_y of them sheared by n_y s along x in a Lees-Edwards
+// box): "the periodic face x = min" (n_x = -1: the other body lies at the face x = max), "the periodic
+// faces x = max and y = min (an edge)", 3D three of them "(a corner)".
+template <std::size_t dim>
+std::string through_faces(const std::array<int, dim>& n, bool lees_edwards, double shift) {
+  std::string faces;
+  int count = 0;
+  for (std::size_t k = 0; k < dim; ++k) {
+    if (n[k] == 0) continue;
+    if (count++ > 0) faces += " and ";
+    faces += std::string(axis_name(int(k))) + (n[k] < 0 ? " = min" : " = max");
+    if (std::abs(n[k]) > 1) faces += " (" + std::to_string(std::abs(n[k])) + " periods)";
+  }
+  std::string out = (count > 1 ? "the periodic faces " : "the periodic face ") + faces;
+  if (count == 2) out += " (an edge)";
+  if (count == 3) out += " (a corner)";
+  if (lees_edwards && n[1] != 0) {
+    char text[64];
+    // (+ 0.0: not -0 where s = 0)
+    std::snprintf(text, sizeof text, ", the Lees-Edwards image sheared by %.3g m along x", n[1] * shift + 0.0);
+    out += text;
+  }
+  return out;
+}
+}  // namespace
+
+// validate_free_sets' check (a free set's grain overlapping a wall or another fixed set's body beyond
+// the tolerance) through the periodic images, at set_periodic (validate runs before the box is known and
+// sees the direct distances only): the other sets' bodies through the faces (periodic_overlaps over the
+// fixed sets' particles near a face: N log N), and the walls' images (the elements repeat with the box,
+// contact_setup.cpp): for each grain of a free set the images n != 0 of each element whose bounding box,
+// grown by the grain's radius, holds it (as the direct check, the free sets' grains times the elements).
+// A Lees-Edwards box has no walls; its y images are sheared by s(time), as periodic_overlaps' (at a
+// load: the checkpoint's time).
+template <int dim>
+void GrainSystem<dim>::validate_free_set_images(const PeriodicBox<dim>& box, double overlap_tolerance,
+                                                const std::vector<std::string>& group_names) const {
+  if (!box.any()) return;
+  const std::vector<unsigned char> driven = driven_bodies();
+  if (std::find(driven.begin(), driven.end(), 1) == driven.end()) return;
+  const double s = box.lees_edwards ? box.shift(time) : 0.0;
+  const std::string hint_walls =
+      "a set with free axes or free rotation meets the walls through the periodic faces as it does directly: "
+      "start it clear of their images (move the set or the boundary away from the face; an overlap would be "
+      "pushed out at its first step)";
+  const std::string hint_sets =
+      "a set with free axes or free rotation meets the other fixed sets' bodies through the periodic faces as "
+      "it does directly: start it clear of their images (move one set away from the face; an overlap would be "
+      "pushed out at its first step)";
+  // the walls' images: the nearest (element, image n != 0) of each grain of a free set
+  for (std::size_t p = 0; p < particles.size() && !boundaries.points.empty(); ++p) {
+    if (!driven[std::size_t(particles.body[p])]) continue;
+    const Vec x = particle_position(int(p));
+    const double r = particles.radius[p];
+    double nearest = std::numeric_limits<double>::infinity();
+    int tag = -1;
+    std::string element;
+    std::array<int, std::size_t(dim)> through{};
+    auto images = [&](const auto& vertices, const auto& distance, int element_tag, const std::string& name) {
+      Vec lo = boundaries.points[std::size_t(vertices[0])], hi = lo;
+      for (const int v : vertices) {
+        lo = lo.cwiseMin(boundaries.points[std::size_t(v)]);
+        hi = hi.cwiseMax(boundaries.points[std::size_t(v)]);
+      }
+      std::array<int, std::size_t(dim)> n0{}, n1{}, n{};
+      for (int k = 0; k < dim; ++k) {
+        if (!box.axis[k]) {
+          if (x[k] < lo[k] - r || x[k] > hi[k] + r) return;
+          continue;
+        }
+        const double period = box.hi[k] - box.lo[k];  // the images lo + n L .. hi + n L within r of x
+        n0[std::size_t(k)] = int(std::ceil((x[k] - r - hi[k]) / period));
+        n1[std::size_t(k)] = int(std::floor((x[k] + r - lo[k]) / period));
+        if (n0[std::size_t(k)] > n1[std::size_t(k)]) return;
+      }
+      n = n0;
+      for (;;) {
+        if (n != std::array<int, std::size_t(dim)>{}) {  // (n = 0: validate's)
+          Vec t = Vec::Zero();
+          for (int k = 0; k < dim; ++k) t[k] = n[std::size_t(k)] * (box.hi[k] - box.lo[k]);
+          const double d = distance(Vec(x - t));  // x from the element's image at + t
+          if (d < nearest) nearest = d, tag = element_tag, element = name, through = n;
+        }
+        std::size_t k = 0;
+        while (k < std::size_t(dim) && ++n[k] > n1[k]) n[k] = n0[k], ++k;
+        if (k == std::size_t(dim)) return;
+      }
+    };
+    for (std::size_t e = 0; e < boundaries.segments.size(); ++e)
+      images(
+          boundaries.segments[e], [&](const Vec& y) { return boundaries.segment_distance(e, y); },
+          boundaries.segment_tag[e], "segment " + std::to_string(e));
+    if constexpr (dim == 3)
+      for (std::size_t e = 0; e < boundaries.triangles.size(); ++e)
+        images(
+            boundaries.triangles[e], [&](const Vec& y) { return boundaries.face_distance(e, y); },
+            boundaries.triangle_tag[e], "triangle " + std::to_string(e));
+    if (tag >= 0 && r - nearest > overlap_tolerance * r)
+      throw Error("the free set's grain overlaps the boundary \"" + boundaries.tag_names[std::size_t(tag)] +
+                      "\" (its " + element + ") by " + metres(r - nearest) + " through " +
+                      through_faces(through, false, 0.0),
+                  set_where(p, group_names), hint_walls);
+  }
+  // the other fixed sets' bodies through the faces: the first pair in order of i
+  const auto overlaps = periodic_overlaps(box, overlap_tolerance, true, true);
+  if (overlaps.empty()) return;
+  const PeriodicOverlap& o = overlaps.front();
+  // the free one's grain first (i, or j where i's set has an imposed motion)
+  const bool i_free = driven[std::size_t(particles.body[std::size_t(o.i)])] != 0;
+  const int a = i_free ? o.i : o.j, b = i_free ? o.j : o.i;
+  int image = 0;
+  const Vec xa =
+      box.lees_edwards ? box.sheared_wrapped(particle_position(a), s, image) : box.wrapped(particle_position(a));
+  const Vec xb =
+      box.lees_edwards ? box.sheared_wrapped(particle_position(b), s, image) : box.wrapped(particle_position(b));
+  const Vec d = xa - xb, t = d - (box.lees_edwards ? box.sheared_nearest(d, s, image) : box.nearest(d));
+  std::array<int, std::size_t(dim)> n{};  // t = n_y (L_y e_y + s e_x) + n_x L_x e_x (+ n_z L_z e_z): b's image at a
+  if (box.axis[1]) n[1] = int(std::lround(t[1] / (box.hi[1] - box.lo[1])));
+  for (int k = 0; k < dim; ++k)
+    if (k != 1 && box.axis[k])
+      n[std::size_t(k)] = int(std::lround((t[k] - (k == 0 ? n[1] * s : 0.0)) / (box.hi[k] - box.lo[k])));
+  throw Error("the free set's grain overlaps " + set_where(std::size_t(b), group_names) + " by " + metres(o.overlap) +
+                  " through " + through_faces(n, box.lees_edwards, s),
+              set_where(std::size_t(a), group_names), hint_sets);
 }
 
 template <int dim>

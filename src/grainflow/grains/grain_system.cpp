@@ -673,7 +673,7 @@ void GrainSystem<dim>::restore(const std::string& snapshot) {
 }
 
 template <int dim>
-void GrainSystem<dim>::set_periodic(const PeriodicBox<dim>& box) {
+void GrainSystem<dim>::set_periodic(const PeriodicBox<dim>& box, const std::vector<std::string>& group_names) {
   static const char* axis_name[] = {"x", "y", "z"};
   const std::string where = "periodic box";
   for (int k = 0; k < dim; ++k)
@@ -778,15 +778,21 @@ void GrainSystem<dim>::set_periodic(const PeriodicBox<dim>& box) {
                 "grains at one face must not overlap those at the other: leave a gap of a radius at the faces "
                 "(a lattice region inside [min + r, max - r])");
   }
+  // and a free set's with the other fixed sets and the walls through the faces (validate_free_sets' check
+  // through the images: validate sees neither)
+  validate_free_set_images(box, 1e-3, group_names);
   periodic_ = box;
   neighbour_alert_ = -1.0;  // the detection's list was built without it
 }
 
 template <int dim>
-std::vector<typename GrainSystem<dim>::PeriodicOverlap> GrainSystem<dim>::periodic_overlaps(
-    const PeriodicBox<dim>& box, double tolerance, bool first_only) const {
+std::vector<typename GrainSystem<dim>::PeriodicOverlap> GrainSystem<dim>::periodic_overlaps(const PeriodicBox<dim>& box,
+                                                                                            double tolerance,
+                                                                                            bool first_only,
+                                                                                            bool free_sets) const {
   std::vector<PeriodicOverlap> out;
   if (!box.any() || particles.size() == 0) return out;
+  const std::vector<unsigned char> driven = free_sets ? driven_bodies() : std::vector<unsigned char>();
   const double rmax = max_radius(), s = box.lees_edwards ? box.shift(time) : 0.0;
   std::vector<int> near;
   std::vector<Vec> xw(particles.size());
@@ -795,6 +801,7 @@ std::vector<typename GrainSystem<dim>::PeriodicOverlap> GrainSystem<dim>::period
     xw[p] = box.lees_edwards ? box.sheared_wrapped(particle_position(static_cast<int>(p)), s, image)
                              : box.wrapped(particle_position(static_cast<int>(p)));
     bool close = false;
+    if (free_sets && !bodies.fixed[particles.body[p]]) continue;  // (the free grains: the plain check's)
     for (int k = 0; k < dim; ++k)
       close = close || (box.axis[k] && (xw[p][k] - box.lo[k] < 2 * rmax || box.hi[k] - xw[p][k] <= 2 * rmax));
     if (close) near.push_back(static_cast<int>(p));
@@ -873,7 +880,10 @@ std::vector<typename GrainSystem<dim>::PeriodicOverlap> GrainSystem<dim>::period
     found.erase(std::unique(found.begin(), found.end()), found.end());
     for (const int j : found) {  // the test of the loop over every pair, as it was
       if (particles.body[i] == particles.body[j]) continue;
-      if (bodies.fixed[particles.body[i]] && bodies.fixed[particles.body[j]]) continue;  // no contact (validate)
+      const auto bi = std::size_t(particles.body[i]), bj = std::size_t(particles.body[j]);
+      if (free_sets ? bodies.fixed[bi] == bodies.fixed[bj] || !(driven[bi] || driven[bj])  // (both fixed)
+                    : bodies.fixed[bi] && bodies.fixed[bj])
+        continue;  // no contact (validate; the free sets' pairs: touch_rule)
       const Vec d = xi - xw[static_cast<std::size_t>(j)];
       int image = 0;
       const Vec dn = box.lees_edwards ? box.sheared_nearest(d, s, image) : box.nearest(d);

@@ -465,8 +465,11 @@ class GrainSystem {
   // boundary point outside the span along a periodic axis, a wall element lying on a periodic face,
   // or a body whose centre is outside [lo, hi) (naming the body and its position: a grain placed
   // outside is more likely a mistake of the span than a wish to wrap). Set it after the grains and
-  // boundaries are added; an empty box (no axis) turns periodicity off.
-  void set_periodic(const PeriodicBox<dim>& box);
+  // boundaries are added; an empty box (no axis) turns periodicity off. Also refused: grains that overlap
+  // through the faces (periodic_overlaps), and a free set (free axes or free rotation) whose grain
+  // overlaps, through the faces, what it touches (touch_rule): another fixed set's body or a wall's image
+  // (validate_free_set_images; group_names[g] names fixed group g, as in validate).
+  void set_periodic(const PeriodicBox<dim>& box, const std::vector<std::string>& group_names = {});
   const PeriodicBox<dim>& periodic() const { return periodic_; }
   // set_periodic's initial-overlap check across the faces: the pairs i < j of particles of different
   // bodies, not both fixed, both within 2 r_max of a periodic face at their positions wrapped into `box`
@@ -478,8 +481,10 @@ class GrainSystem {
     int i, j;
     double overlap;  // [m]
   };
-  std::vector<PeriodicOverlap> periodic_overlaps(const PeriodicBox<dim>& box, double tolerance,
-                                                 bool first_only) const;
+  // free_sets: instead the pairs of bodies of two different fixed sets, one of them free (touch_rule; the
+  // pairs the plain check leaves out), found the same way among the fixed sets' particles.
+  std::vector<PeriodicOverlap> periodic_overlaps(const PeriodicBox<dim>& box, double tolerance, bool first_only,
+                                                 bool free_sets = false) const;
   // Throws grainflow::Error (naming the axis) when a period of the box is not longer than
   // 2 (2 e + alert + skin), e the largest body extent, with the alert distance and the Verlet skin of
   // `parameters`: the check the first list build makes, for `grainflow check`.
@@ -688,6 +693,11 @@ class GrainSystem {
   // particles' positions
   void validate_free_sets(double overlap_tolerance, const std::vector<Vec>& xp,
                           const std::vector<std::string>& group_names) const;
+  // set_periodic's check of the same through the periodic images (fixed_sets.cpp), in `box`
+  void validate_free_set_images(const PeriodicBox<dim>& box, double overlap_tolerance,
+                                const std::vector<std::string>& group_names) const;
+  // a free set's grain p in an error: set "name" (fixed group g), body b (grain p)
+  std::string set_where(std::size_t p, const std::vector<std::string>& group_names) const;
   // validate's check of the free grains' initial overlaps with the walls (grain_system.cpp); order: the
   // particles sorted by their positions' x
   void validate_wall_overlaps(double overlap_tolerance, const std::vector<Vec>& xp, const std::vector<int>& order) const;

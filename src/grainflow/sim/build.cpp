@@ -360,6 +360,22 @@ std::vector<Vec<dim>> shape_offsets(const std::string& shape, int rod_spheres, i
   return out;
 }
 
+namespace {
+// The key a free set's refusal by the grain system names (set_fixed_motion, check_fixed_motions, through
+// set_fixed_motions and set_periodic): grains[i].free, or grains[i].free_rotation for a rotating set's
+// rotation (its inertia, torque or axis; its bodies' reach as it turns), also where it has free axes too
+// (before session 23 such a set was named .free for every refusal).
+std::string free_set_key(const GrainSetCase& g, const std::string& message) {
+  if (g.free_rotation) {
+    bool rotation = g.free.empty();
+    for (const char* word : {"inertia", "torque", "rotat", "span up to", "grains have no mass"})
+      rotation = rotation || message.find(word) != std::string::npos;
+    if (rotation) return ".free_rotation";
+  }
+  return g.free.empty() ? "" : ".free";
+}
+}  // namespace
+
 template <int dim>
 grains::PeriodicBox<dim> periodic_box(const Case& c) {
   grains::PeriodicBox<dim> box;
@@ -428,22 +444,28 @@ grains::PeriodicBox<dim> coupled_periodic_box(const Case& c, const Vec<dim>& mes
 
 template <int dim>
 void set_periodic(const Case& c, const grains::PeriodicBox<dim>& box, grains::GrainSystem<dim>& system) {
+  const std::vector<std::string> tags = c.fixed_tags();
   try {
-    system.set_periodic(box);
+    system.set_periodic(box, tags);  // (fixed group g is the set of tag tags[g])
   } catch (const Error& e) {
     // a free set the box does not take (GrainSystem::check_fixed_motions): its grain set's key
     const std::string group = "fixed group ";
-    const std::vector<std::string> tags = c.fixed_tags();
     if (e.where().rfind(group, 0) == 0) {
       const std::size_t g = std::size_t(std::stoul(e.where().substr(group.size())));
       for (std::size_t i = 0; i < c.grains.size(); ++i)
         if (c.grains[i].fixed && g < tags.size() && c.fixed_set_tag(i) == tags[g])
           throw Error(e.message(),
-                      c.source + ": grains[" + std::to_string(i) + "]" +
-                          (!c.grains[i].free.empty()   ? ".free"
-                           : c.grains[i].free_rotation ? ".free_rotation"
-                                                       : "") +
+                      c.source + ": grains[" + std::to_string(i) + "]" + free_set_key(c.grains[i], e.message()) +
                           " (with key periodic)",
+                      e.hint());
+    }
+    // a free set's grain overlapping through the faces (validate_free_set_images): set "tag" (fixed group g)...
+    const std::string set = "set \"";
+    if (e.where().rfind(set, 0) == 0) {
+      const std::string tag = e.where().substr(set.size(), e.where().find('"', set.size()) - set.size());
+      for (std::size_t i = 0; i < c.grains.size(); ++i)
+        if (c.grains[i].fixed && c.fixed_set_tag(i) == tag)
+          throw Error(e.message(), c.source + ": grains[" + std::to_string(i) + "], " + e.where() + " (key periodic)",
                       e.hint());
     }
     throw Error(e.message(), c.source + ": " + e.where() + " (key periodic)", e.hint());
@@ -556,9 +578,7 @@ void set_fixed_motions(const Case& c, grains::GrainSystem<dim>& system) {
     try {
       system.set_fixed_motion(group, m);
     } catch (const Error& e) {
-      throw Error(e.message(),
-                  c.source + ": grains[" + std::to_string(i) + "]" +
-                      (!g.free.empty() ? ".free" : g.free_rotation ? ".free_rotation" : ""),
+      throw Error(e.message(), c.source + ": grains[" + std::to_string(i) + "]" + free_set_key(g, e.message()),
                   e.hint());
     }
   }

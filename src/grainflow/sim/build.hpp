@@ -47,7 +47,8 @@ template <int dim>
 grains::PeriodicBox<dim> periodic_box(const Case& c);
 template <int dim>
 grains::PeriodicBox<dim> coupled_periodic_box(const Case& c, const Vec<dim>& mesh_lo, const Vec<dim>& mesh_hi);
-// system.set_periodic(box), its errors prefixed with the case file.
+// system.set_periodic(box, the case's fixed-set tags), its errors prefixed with the case file and the key
+// (a free set's: grains[i], or grains[i].free / .free_rotation for what its motion has; free_set_key).
 template <int dim>
 void set_periodic(const Case& c, const grains::PeriodicBox<dim>& box, grains::GrainSystem<dim>& system);
 
