@@ -19,10 +19,14 @@
 //   refused, the unsheared position accepted; without names the set is "fixed group g";
 // - the look-up (periodic_overlaps with free_sets) against the loop over every pair of fixed bodies, on
 //   random configurations (2D, 3D, plain and Lees-Edwards at s != 0): the same first pair.
+// - not at a load (set_periodic's initial_overlaps false, review RH1): 0.01 r through a face between free
+//   grains and between a free set and a post accepted there; a restart whose checkpoint holds contacts
+//   through a face overlapping by more than 1e-3 r (contact.tolerance = 0.1) accepted, bit for bit.
 // Without the change every refusal here is accepted. And (task B) a set with free axes and free rotation
 // refused for its rotation names grains[i].free_rotation (it was named .free), for a free axis .free.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <sstream>
@@ -31,6 +35,7 @@
 
 #include "grainflow/core/error.hpp"
 #include "grainflow/grains/grain_system.hpp"
+#include "grainflow/io/vtk_read.hpp"
 #include "grainflow/sim/build.hpp"
 #include "grainflow/sim/case.hpp"
 #include "grainflow/sim/simulation.hpp"
@@ -336,6 +341,118 @@ void look_up_finds_the_oracles_first_pair() {
 
 TEST(FreeSetImages, LookUpFindsTheFirstPairOfTheLoopOverEveryPair2D) { look_up_finds_the_oracles_first_pair<2>(); }
 TEST(FreeSetImages, LookUpFindsTheFirstPairOfTheLoopOverEveryPair3D) { look_up_finds_the_oracles_first_pair<3>(); }
+
+// A load (initial_overlaps false) skips both initial-overlap checks across the faces, the grains' and the
+// free sets': a checkpoint's contacts through a face overlap by what the run's contact tolerance let through
+// (up to 0.1 r), which a restart must take. Overlaps of 0.01 r through the x face: two free grains, and a free
+// set (turning freely) with a post (a set at rest): refused at a build (set_periodic's default), accepted
+// without the checks; the box's other checks still run (a body outside the span refused).
+template <int dim>
+void load_skips_the_initial_overlap_checks() {
+  using V = grainflow::Vec<dim>;
+  grains::PeriodicBox<dim> box;
+  box.axis[0] = true, box.hi[0] = L;
+  auto system = [&](bool sets, double x_second) {
+    auto sys = std::make_unique<grains::GrainSystem<dim>>();
+    V a = V::Constant(0.005), b = V::Constant(0.005);
+    a[0] = 0.3 * r, b[0] = x_second;
+    const int i = sys->add_grain(a, r, 2500, 0), j = sys->add_grain(b, r, 2500, 0);
+    if (sets) {
+      sys->set_fixed_group(i, 0);
+      sys->set_fixed_group(j, 1);
+      typename grains::GrainSystem<dim>::FixedMotion m;
+      m.free_rotation = true;
+      sys->set_fixed_motion(0, m);
+    }
+    return sys;
+  };
+  for (const bool sets : {false, true}) {
+    const std::string refusal = sets ? "the free set's grain overlaps set \"post\"" : "across a periodic face";
+    EXPECT_NE(error_of([&] {
+                system(sets, post_x(0.01 * r))->set_periodic(box, {"sled", "post"});
+              }).find(refusal),
+              std::string::npos)
+        << sets;
+    auto loaded = system(sets, post_x(0.01 * r));
+    EXPECT_EQ(error_of([&] { loaded->set_periodic(box, {"sled", "post"}, false); }), "") << sets;
+    EXPECT_TRUE(loaded->periodic().any()) << sets;
+    // the other checks at a load: the second grain's centre outside the span
+    EXPECT_NE(error_of([&] {
+                system(sets, L + 0.5 * r)->set_periodic(box, {"sled", "post"}, false);
+              }).find("outside the periodic span along x"),
+              std::string::npos)
+        << sets;
+  }
+}
+
+TEST(FreeSetImages, ALoadSkipsTheInitialOverlapChecksAcrossTheFaces2D) { load_skips_the_initial_overlap_checks<2>(); }
+TEST(FreeSetImages, ALoadSkipsTheInitialOverlapChecksAcrossTheFaces3D) { load_skips_the_initial_overlap_checks<3>(); }
+
+// Through the driver: a sled (a set free along x and y, 18 disks) under 48 free disks on a base (a set at
+// rest, 19 disks spanning the period), down a periodic incline (gravity tilted by 25 degrees along x), with
+// contact.tolerance = 0.1 (the largest the schema takes): at the checkpoint (t = 0.2 s) contacts through
+// the x face overlap by more than 1e-3 r (asserted from its output: the positions and radii), and the
+// restart from it is accepted (before session 23's review set_periodic's check at the load refused it:
+// "grain 50 (key periodic): overlaps grain 68 by 0.000010 m across a periodic face") and ends as the
+// straight run, bit for bit.
+TEST(FreeSetImages, ARestartTakesTheRunsOverlapsThroughTheFaces) {
+  const std::string text = R"(dim = 2
+gravity = [4.146, -8.891]
+[periodic]
+x = [0.0, 0.04]
+[time]
+dt = 2e-3
+end = 0.2
+[output]
+interval = 0.02
+checkpoint_interval = 0.1
+[contact]
+friction = 0.4
+tolerance = 0.1
+[[grains]]
+generator = "lattice"
+min = [0.0, -0.001]
+max = [0.04, 0.001]
+radius = 1e-3
+fixed = true
+tag = "base"
+[[grains]]
+generator = "lattice"
+min = [0.0012, 0.0011]
+max = [0.0388, 0.0031]
+radius = 1e-3
+fixed = true
+tag = "sled"
+free = ["x", "y"]
+[[grains]]
+generator = "lattice"
+min = [0.0012, 0.0033]
+max = [0.0388, 0.012]
+radius = 1e-3
+radius_max = 1.1e-3
+)";
+  const std::string a = test_support::scratch("overlap-restart-straight"),
+                    b = test_support::scratch("overlap-restart-cut");
+  sim::run_case(sim::load_case_text(text, "sled.toml", {"time.end=0.24"}), test_support::quiet(a));
+  sim::run_case(sim::load_case_text(text, "sled.toml"), test_support::quiet(b));
+  // the largest overlap through the x face at the checkpoint (its output at t = 0.2)
+  const auto entries = io::read_pvd(b + "/grains.pvd");
+  ASSERT_FALSE(entries.empty());
+  ASSERT_NEAR(entries.back().time, 0.2, 1e-9);
+  const auto g = io::read_vtp(io::resolve_pvd_file(b + "/grains.pvd", entries.back()));
+  const auto& radius = g.point_data.get("radius").float64;
+  double deepest = 0.0;  // relative to the smaller radius
+  for (std::size_t i = 0; i < g.points.size(); ++i)
+    for (std::size_t j = i + 1; j < g.points.size(); ++j) {
+      const double dx = g.points[i].x() - g.points[j].x(), dy = g.points[i].y() - g.points[j].y();
+      if (std::abs(dx) <= 0.02) continue;  // not through the face
+      const double d = std::hypot(dx - std::copysign(0.04, dx), dy);
+      deepest = std::max(deepest, (radius[i] + radius[j] - d) / std::min(radius[i], radius[j]));
+    }
+  EXPECT_GT(deepest, 2e-3) << "no contact through the face overlaps beyond the initial-overlap tolerance";
+  EXPECT_EQ(error_of([&] { sim::restart_run(b, {"time.end=0.24"}, test_support::quiet(b)); }), "");
+  test_support::expect_same_bytes(a + "/checkpoint.bin", b + "/checkpoint.bin");
+}
 
 // Task B: a set with free axes and free rotation refused for its rotation is named by free_rotation, for a
 // free axis by free. A row of 4 grains 2.2 mm apart (free along x, turning freely) in a box periodic along x

@@ -207,38 +207,42 @@ void GrainSystem<dim>::set_fixed_motion(int group, const FixedMotion& motion) {
   bool has_body = false;
   for (const unsigned char f : bodies.fixed) has_body = has_body || f == group + 1;
   if (!has_body)
-    throw Error("the fixed group has no body", where, "put the set's bodies in the group first (set_fixed_group)");
+    throw FixedSetError(group, false, "the fixed group has no body", where,
+                        "put the set's bodies in the group first (set_fixed_group)");
   if (!(motion.mass >= 0.0) || !std::isfinite(motion.mass))
-    throw Error("mass " + std::to_string(motion.mass) + " is not >= 0", where,
-                "give the set's mass in kg (kg/m in 2D), or 0 for the sum of its grains' masses");
+    throw FixedSetError(group, false, "mass " + std::to_string(motion.mass) + " is not >= 0", where,
+                        "give the set's mass in kg (kg/m in 2D), or 0 for the sum of its grains' masses");
   if (!(motion.end > motion.start))
-    throw Error("the motion's end is not after its start", where, "give motion_end > motion_start");
+    throw FixedSetError(group, false, "the motion's end is not after its start", where,
+                        "give motion_end > motion_start");
   if (motion.any_free() && !motion.free_rotation && motion.angular_velocity != Spin::Zero())
-    throw Error("a set with free axes has an angular velocity", where,
-                "a set with free axes moves as one body without rotation: remove its angular_velocity");
+    throw FixedSetError(group, false, "a set with free axes has an angular velocity", where,
+                        "a set with free axes moves as one body without rotation: remove its angular_velocity");
   if (!motion.driven() && (motion.load != Vec::Zero() || motion.mass != 0.0))
-    throw Error("a load or a mass is given to a set with no free axis", where,
-                "give the axes along which the set is free (free), or remove load and mass");
+    throw FixedSetError(group, false, "a load or a mass is given to a set with no free axis", where,
+                        "give the axes along which the set is free (free), or remove load and mass");
   if (!motion.free_rotation && (motion.has_pivot || motion.torque != 0.0 || motion.inertia != 0.0))
-    throw Error("a pivot, a torque or an inertia is given to a set without free rotation", where,
-                "set free_rotation, or remove pivot, torque and inertia");
+    throw FixedSetError(group, false, "a pivot, a torque or an inertia is given to a set without free rotation", where,
+                        "set free_rotation, or remove pivot, torque and inertia");
   if (motion.free_rotation) {
     if (!(motion.inertia >= 0.0) || !std::isfinite(motion.inertia))
-      throw Error("inertia " + std::to_string(motion.inertia) + " is not >= 0", where,
-                  "give the set's moment of inertia about its axis, or 0 for its bodies'");
-    if (!std::isfinite(motion.torque)) throw Error("the torque is not finite", where, "give a torque in N m");
+      throw FixedSetError(group, true, "inertia " + std::to_string(motion.inertia) + " is not >= 0", where,
+                          "give the set's moment of inertia about its axis, or 0 for its bodies'");
+    if (!std::isfinite(motion.torque))
+      throw FixedSetError(group, true, "the torque is not finite", where, "give a torque in N m");
     const Eigen::Vector3d& n = motion.rotation_axis.direction;  // (2D: z, whatever it says)
     if (dim == 3 && (!n.allFinite() || n == Eigen::Vector3d::Zero()))
-      throw Error("the rotation axis is not a direction (zero, not finite, or an index outside 0, 1, 2)", where,
-                  "give the axis as 0, 1, 2 (x, y, z) or as a nonzero vector");
+      throw FixedSetError(group, true,
+                          "the rotation axis is not a direction (zero, not finite, or an index outside 0, 1, 2)", where,
+                          "give the axis as 0, 1, 2 (x, y, z) or as a nonzero vector");
     if (motion.angular_velocity != Spin::Zero())
-      throw Error("a freely rotating set is given an angular velocity", where,
-                  "a freely rotating set starts at its bodies' angular velocity (bodies.omega; a case's "
-                  "angular_velocity): remove the motion's");
+      throw FixedSetError(group, true, "a freely rotating set is given an angular velocity", where,
+                          "a freely rotating set starts at its bodies' angular velocity (bodies.omega; a case's "
+                          "angular_velocity): remove the motion's");
     if (motion.has_pivot && (motion.any_free() || motion.velocity != Vec::Zero()))
-      throw Error("a set rotating about a pivot has free axes or a velocity", where,
-                  "a pivot (a hinge) does not move: remove free and velocity, or the pivot to turn about "
-                  "the centre of mass");
+      throw FixedSetError(group, true, "a set rotating about a pivot has free axes or a velocity", where,
+                          "a pivot (a hinge) does not move: remove free and velocity, or the pivot to turn about "
+                          "the centre of mass");
   }
   if (fixed_motion_.size() <= std::size_t(group)) {
     fixed_motion_.resize(std::size_t(group) + 1);
@@ -272,9 +276,9 @@ void GrainSystem<dim>::check_fixed_motions(const PeriodicBox<dim>& box) const {
     const FixedMotion& m = fixed_motion_[g];
     const std::string where = "fixed group " + std::to_string(g);
     if (box.lees_edwards && m.free[1])
-      throw Error("the set is free along y, the Lees-Edwards box's gradient axis", where,
-                  "a free set in a Lees-Edwards box may not cross the y faces (its velocity would jump by "
-                  "gamma_dot L_y): impose its velocity along y (remove y from free)");
+      throw FixedSetError(int(g), false, "the set is free along y, the Lees-Edwards box's gradient axis", where,
+                          "a free set in a Lees-Edwards box may not cross the y faces (its velocity would jump by "
+                          "gamma_dot L_y): impose its velocity along y (remove y from free)");
     if (!m.free_rotation && !box.lees_edwards) continue;  // translating in a plain box: its bodies move alike
     const std::vector<int> members = group_members(int(g));
     if (members.empty()) continue;
@@ -313,21 +317,25 @@ void GrainSystem<dim>::check_fixed_motions(const PeriodicBox<dim>& box) const {
       }
       const double span = m.free_rotation ? 2.0 * reach : hi - lo, half = 0.5 * (box.hi[k] - box.lo[k]);
       if (!(span < half))
-        throw Error(std::string("the set's bodies span up to ") + metres(span) + " along the periodic axis " +
-                        axis_name(k) + ", not less than half its period (" + metres(half) + ")",
-                    where,
-                    "a free set in a periodic box is found through the minimum image (its bodies wrap one by one): "
-                    "widen the periodic span to more than twice the set's span" +
-                        (box.lees_edwards ? std::string(" (a Lees-Edwards box is periodic along every axis)")
-                                          : ", or make the box not periodic along " + std::string(axis_name(k))));
+        throw FixedSetError(
+            int(g), m.free_rotation,
+            std::string("the set's bodies span up to ") + metres(span) + " along the periodic axis " + axis_name(k) +
+                ", not less than half its period (" + metres(half) + ")",
+            where,
+            "a free set in a periodic box is found through the minimum image (its bodies wrap one by one): "
+            "widen the periodic span to more than twice the set's span" +
+                (box.lees_edwards ? std::string(" (a Lees-Edwards box is periodic along every axis)")
+                                  : ", or make the box not periodic along " + std::string(axis_name(k))));
     }
     if (box.lees_edwards) {
       if (!m.has_pivot) centre = box.sheared_wrapped(centre, s, image);
       const double ly = box.hi[1] - box.lo[1], margin = std::min(centre[1] - box.lo[1], box.hi[1] - centre[1]);
       if (!(margin >= 1e-6 * ly))
-        throw Error("the set's centre is at y = " + precise_metres(centre[1]) + ", within 1e-6 L_y of a y face", where,
-                    "a free set's centre in a Lees-Edwards box may not lie on a y face (which image is the set "
-                    "would be a rounding's choice): move the set off the face");
+        throw FixedSetError(int(g), false,
+                            "the set's centre is at y = " + precise_metres(centre[1]) + ", within 1e-6 L_y of a y face",
+                            where,
+                            "a free set's centre in a Lees-Edwards box may not lie on a y face (which image is the set "
+                            "would be a rounding's choice): move the set off the face");
     }
   }
 }
@@ -349,7 +357,8 @@ void GrainSystem<dim>::update_driven_sets() {
       }
     if (fixed_motion_[g].mass > 0.0) mass = fixed_motion_[g].mass;
     if (!(mass > 0.0))
-      throw Error("the set's mass is 0", "fixed group " + std::to_string(g), "give its mass (mass)");
+      throw FixedSetError(int(g), false, "the set's mass is 0", "fixed group " + std::to_string(g),
+                          "give its mass (mass)");
     d.inverse_mass = 1.0 / mass;
     for (int k = 0; k < dim; ++k) d.free_mask[k] = fixed_motion_[g].free[k] ? 1.0 : 0.0;
     if (fixed_motion_[g].free_rotation) {
@@ -765,8 +774,8 @@ typename GrainSystem<dim>::RotationMeasure GrainSystem<dim>::measure_rotating_se
   double mass = 0.0;
   const Vec mx = mass_weighted_sum(bodies.inverse_mass, bodies.x, d.members, mass);
   if (!(mass > 0.0))
-    throw Error("the set's grains have no mass", "fixed group " + std::to_string(d.group),
-                "a freely rotating set needs grains with a density");
+    throw FixedSetError(d.group, true, "the set's grains have no mass", "fixed group " + std::to_string(d.group),
+                        "a freely rotating set needs grains with a density");
   RotationMeasure out;
   out.mass_centre = mx / mass;
   if (periodic_.any())  // through the images (near a pivot: the mass centre's image about it)
@@ -794,8 +803,8 @@ typename GrainSystem<dim>::RotationMeasure GrainSystem<dim>::measure_rotating_se
   }
   if (m.inertia > 0.0) inertia = m.inertia;
   if (!(inertia > 0.0))
-    throw Error("the set's moment of inertia about its axis is 0", "fixed group " + std::to_string(d.group),
-                "give its inertia");
+    throw FixedSetError(d.group, true, "the set's moment of inertia about its axis is 0",
+                        "fixed group " + std::to_string(d.group), "give its inertia");
   out.inverse_inertia = 1.0 / inertia;
   out.lever = lever;
   return out;

@@ -673,7 +673,8 @@ void GrainSystem<dim>::restore(const std::string& snapshot) {
 }
 
 template <int dim>
-void GrainSystem<dim>::set_periodic(const PeriodicBox<dim>& box, const std::vector<std::string>& group_names) {
+void GrainSystem<dim>::set_periodic(const PeriodicBox<dim>& box, const std::vector<std::string>& group_names,
+                                    bool initial_overlaps) {
   static const char* axis_name[] = {"x", "y", "z"};
   const std::string where = "periodic box";
   for (int k = 0; k < dim; ++k)
@@ -768,8 +769,10 @@ void GrainSystem<dim>::set_periodic(const PeriodicBox<dim>& box, const std::vect
   // Walls near a face are met through the images across it (contact_setup.cpp): no condition on them.
   check_wall_motions(box);
   // Initial overlaps across the periodic faces (validate() sees the particles at their positions only):
-  // the first pair in order of (i, j), as the loop over every pair did before session 21.
-  const auto overlaps = periodic_overlaps(box, 1e-3, true);
+  // the first pair in order of (i, j), as the loop over every pair did before session 21. Not at a load
+  // (initial_overlaps false): a checkpoint's contacts through a face may overlap by up to what the run's
+  // contact tolerance lets through (contact.tolerance up to 0.1 r), and the build's checks passed.
+  const auto overlaps = initial_overlaps ? periodic_overlaps(box, 1e-3, true) : std::vector<PeriodicOverlap>();
   if (!overlaps.empty()) {
     const PeriodicOverlap& o = overlaps.front();
     throw Error("overlaps grain " + std::to_string(o.j) + " by " + std::to_string(o.overlap) +
@@ -780,7 +783,7 @@ void GrainSystem<dim>::set_periodic(const PeriodicBox<dim>& box, const std::vect
   }
   // and a free set's with the other fixed sets and the walls through the faces (validate_free_sets' check
   // through the images: validate sees neither)
-  validate_free_set_images(box, 1e-3, group_names);
+  if (initial_overlaps) validate_free_set_images(box, 1e-3, group_names);
   periodic_ = box;
   neighbour_alert_ = -1.0;  // the detection's list was built without it
 }

@@ -21,8 +21,10 @@
 #include <iosfwd>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "grainflow/core/error.hpp"
 #include "grainflow/core/types.hpp"
 #include "grainflow/grains/boundaries.hpp"
 #include "grainflow/grains/contacts.hpp"
@@ -313,6 +315,23 @@ struct StepReport {
   long n_anderson_mixes = 0;  // sweep outputs replaced by an Anderson combination (SolverParameters::anderson_depth)
 };
 
+// A fixed set's motion refused (set_fixed_motion, check_fixed_motions at set_periodic, the rotating sets'
+// measures): the set's group, and whether the refusal is about its free rotation (its inertia, torque,
+// axis or pivot, its grains' mass or its reach as it turns) rather than the rest of its motion (free axes,
+// mass, load, velocity, position). A case names grains[i].free_rotation or grains[i].free by it
+// (sim/build.cpp), not by the message's words.
+class FixedSetError : public Error {
+ public:
+  FixedSetError(int group, bool rotation, std::string what, std::string where, std::string hint)
+      : Error(std::move(what), std::move(where), std::move(hint)), group_(group), rotation_(rotation) {}
+  int group() const { return group_; }
+  bool rotation() const { return rotation_; }
+
+ private:
+  int group_;
+  bool rotation_;
+};
+
 template <int dim>
 class GrainSystem {
  public:
@@ -469,7 +488,11 @@ class GrainSystem {
   // through the faces (periodic_overlaps), and a free set (free axes or free rotation) whose grain
   // overlaps, through the faces, what it touches (touch_rule): another fixed set's body or a wall's image
   // (validate_free_set_images; group_names[g] names fixed group g, as in validate).
-  void set_periodic(const PeriodicBox<dim>& box, const std::vector<std::string>& group_names = {});
+  // initial_overlaps: false skips the two overlap checks (a checkpoint's load: its overlaps are the run's
+  // contacts, up to what its contact tolerance lets through, which may exceed 1e-3 r; validate's direct
+  // check is the build's only too).
+  void set_periodic(const PeriodicBox<dim>& box, const std::vector<std::string>& group_names = {},
+                    bool initial_overlaps = true);
   const PeriodicBox<dim>& periodic() const { return periodic_; }
   // set_periodic's initial-overlap check across the faces: the pairs i < j of particles of different
   // bodies, not both fixed, both within 2 r_max of a periodic face at their positions wrapped into `box`

@@ -361,17 +361,14 @@ std::vector<Vec<dim>> shape_offsets(const std::string& shape, int rod_spheres, i
 }
 
 namespace {
-// The key a free set's refusal by the grain system names (set_fixed_motion, check_fixed_motions, through
-// set_fixed_motions and set_periodic): grains[i].free, or grains[i].free_rotation for a rotating set's
-// rotation (its inertia, torque or axis; its bodies' reach as it turns), also where it has free axes too
-// (before session 23 such a set was named .free for every refusal).
-std::string free_set_key(const GrainSetCase& g, const std::string& message) {
-  if (g.free_rotation) {
-    bool rotation = g.free.empty();
-    for (const char* word : {"inertia", "torque", "rotat", "span up to", "grains have no mass"})
-      rotation = rotation || message.find(word) != std::string::npos;
-    if (rotation) return ".free_rotation";
-  }
+// The key a free set's refusal by the grain system names (a grains::FixedSetError: set_fixed_motion, and
+// check_fixed_motions through set_fixed_motions and set_periodic): grains[i].free_rotation for a refusal
+// about a rotating set's rotation (its inertia, torque, axis or pivot, its grains' mass, its bodies' reach
+// as it turns; FixedSetError::rotation), also where it has free axes too, else grains[i].free; a set that
+// only rotates freely: .free_rotation for every refusal (before session 23 a set with both was named .free
+// for every refusal).
+std::string free_set_key(const GrainSetCase& g, bool rotation) {
+  if (g.free_rotation && (rotation || g.free.empty())) return ".free_rotation";
   return g.free.empty() ? "" : ".free";
 }
 }  // namespace
@@ -443,22 +440,22 @@ grains::PeriodicBox<dim> coupled_periodic_box(const Case& c, const Vec<dim>& mes
 }
 
 template <int dim>
-void set_periodic(const Case& c, const grains::PeriodicBox<dim>& box, grains::GrainSystem<dim>& system) {
+void set_periodic(const Case& c, const grains::PeriodicBox<dim>& box, grains::GrainSystem<dim>& system,
+                  bool initial_overlaps) {
   const std::vector<std::string> tags = c.fixed_tags();
   try {
-    system.set_periodic(box, tags);  // (fixed group g is the set of tag tags[g])
-  } catch (const Error& e) {
+    system.set_periodic(box, tags, initial_overlaps);  // (fixed group g is the set of tag tags[g])
+  } catch (const grains::FixedSetError& e) {
     // a free set the box does not take (GrainSystem::check_fixed_motions): its grain set's key
-    const std::string group = "fixed group ";
-    if (e.where().rfind(group, 0) == 0) {
-      const std::size_t g = std::size_t(std::stoul(e.where().substr(group.size())));
-      for (std::size_t i = 0; i < c.grains.size(); ++i)
-        if (c.grains[i].fixed && g < tags.size() && c.fixed_set_tag(i) == tags[g])
-          throw Error(e.message(),
-                      c.source + ": grains[" + std::to_string(i) + "]" + free_set_key(c.grains[i], e.message()) +
-                          " (with key periodic)",
-                      e.hint());
-    }
+    const std::size_t g = std::size_t(e.group());
+    for (std::size_t i = 0; i < c.grains.size(); ++i)
+      if (c.grains[i].fixed && g < tags.size() && c.fixed_set_tag(i) == tags[g])
+        throw Error(e.message(),
+                    c.source + ": grains[" + std::to_string(i) + "]" + free_set_key(c.grains[i], e.rotation()) +
+                        " (with key periodic)",
+                    e.hint());
+    throw Error(e.message(), c.source + ": " + e.where() + " (key periodic)", e.hint());
+  } catch (const Error& e) {
     // a free set's grain overlapping through the faces (validate_free_set_images): set "tag" (fixed group g)...
     const std::string set = "set \"";
     if (e.where().rfind(set, 0) == 0) {
@@ -577,9 +574,11 @@ void set_fixed_motions(const Case& c, grains::GrainSystem<dim>& system) {
     }
     try {
       system.set_fixed_motion(group, m);
-    } catch (const Error& e) {
-      throw Error(e.message(), c.source + ": grains[" + std::to_string(i) + "]" + free_set_key(g, e.message()),
+    } catch (const grains::FixedSetError& e) {
+      throw Error(e.message(), c.source + ": grains[" + std::to_string(i) + "]" + free_set_key(g, e.rotation()),
                   e.hint());
+    } catch (const Error& e) {
+      throw Error(e.message(), c.source + ": grains[" + std::to_string(i) + "]" + free_set_key(g, false), e.hint());
     }
   }
 }
@@ -593,8 +592,8 @@ template grains::PeriodicBox<2> periodic_box<2>(const Case&);
 template grains::PeriodicBox<3> periodic_box<3>(const Case&);
 template grains::PeriodicBox<2> coupled_periodic_box<2>(const Case&, const Vec<2>&, const Vec<2>&);
 template grains::PeriodicBox<3> coupled_periodic_box<3>(const Case&, const Vec<3>&, const Vec<3>&);
-template void set_periodic<2>(const Case&, const grains::PeriodicBox<2>&, grains::GrainSystem<2>&);
-template void set_periodic<3>(const Case&, const grains::PeriodicBox<3>&, grains::GrainSystem<3>&);
+template void set_periodic<2>(const Case&, const grains::PeriodicBox<2>&, grains::GrainSystem<2>&, bool);
+template void set_periodic<3>(const Case&, const grains::PeriodicBox<3>&, grains::GrainSystem<3>&, bool);
 template Names build_system<3>(const Case&, grains::GrainSystem<3>&);
 template Names build_system<2>(const Case&, grains::GrainSystem<2>&, const grains::PeriodicBox<2>&);
 template Names build_system<3>(const Case&, grains::GrainSystem<3>&, const grains::PeriodicBox<3>&);

@@ -49,8 +49,11 @@ template <int dim>
 grains::PeriodicBox<dim> coupled_periodic_box(const Case& c, const Vec<dim>& mesh_lo, const Vec<dim>& mesh_hi);
 // system.set_periodic(box, the case's fixed-set tags), its errors prefixed with the case file and the key
 // (a free set's: grains[i], or grains[i].free / .free_rotation for what its motion has; free_set_key).
+// initial_overlaps false (a checkpoint's load): without the initial-overlap checks across the faces (the
+// run's contacts there may overlap by up to its contact tolerance; GrainSystem::set_periodic).
 template <int dim>
-void set_periodic(const Case& c, const grains::PeriodicBox<dim>& box, grains::GrainSystem<dim>& system);
+void set_periodic(const Case& c, const grains::PeriodicBox<dim>& box, grains::GrainSystem<dim>& system,
+                  bool initial_overlaps = true);
 
 // Solver parameters from [contact].
 grains::SolverParameters solver_parameters(const ContactCase& contact);

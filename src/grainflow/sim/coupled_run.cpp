@@ -111,7 +111,7 @@ class CoupledRun final : public RunModel {
     } catch (const Error& e) {
       throw Error(e.message(), dir + "/checkpoint.bin", e.hint());
     }
-    set_fluid_periodic_box();
+    set_fluid_periodic_box(false);  // (not the initial-overlap checks)
     const mesh::PointLocator<dim> locator(fluid_->mesh());
     nodal_volume_ = coupling::CentroidTransfer<dim>(fluid_->mesh(), locator).nodal_volume();
     make_stepper();
@@ -294,10 +294,11 @@ class CoupledRun final : public RunModel {
                   "remove fluid.drag");
   }
 
-  // The grains' periodic box from the fluid's periodic pairs (build.hpp, coupled_periodic_box).
-  void set_fluid_periodic_box() {
+  // The grains' periodic box from the fluid's periodic pairs (build.hpp, coupled_periodic_box); at a load
+  // without the initial-overlap checks (set_periodic).
+  void set_fluid_periodic_box(bool initial_overlaps = true) {
     const auto& m = fluid_->mesh();
-    set_periodic(case_, coupled_periodic_box<dim>(case_, m.lower(), m.upper()), system_);
+    set_periodic(case_, coupled_periodic_box<dim>(case_, m.lower(), m.upper()), system_, initial_overlaps);
   }
 
   // Checks that every grain lies in the fluid domain (clear errors before anything runs) and keeps the

@@ -239,7 +239,7 @@ class GrainModel final : public RunModel {
     system_.load(in);
     system_.parameters = solver_parameters(case_.contact);
     set_fixed_motions(case_, system_);  // not in the checkpoint (build.hpp)
-    set_periodic(case_, periodic_box<dim>(case_), system_);
+    set_periodic(case_, periodic_box<dim>(case_), system_, false);  // (not the initial-overlap checks)
   }
 
   std::vector<std::string> monitor_columns() const override {
