@@ -360,6 +360,19 @@ std::vector<Vec<dim>> shape_offsets(const std::string& shape, int rod_spheres, i
   return out;
 }
 
+namespace {
+// The key a free set's refusal by the grain system names (a grains::FixedSetError: set_fixed_motion, and
+// check_fixed_motions through set_fixed_motions and set_periodic): grains[i].free_rotation for a refusal
+// about a rotating set's rotation (its inertia, torque, axis or pivot, its grains' mass, its bodies' reach
+// as it turns; FixedSetError::rotation), also where it has free axes too, else grains[i].free; a set that
+// only rotates freely: .free_rotation for every refusal (before session 23 a set with both was named .free
+// for every refusal).
+std::string free_set_key(const GrainSetCase& g, bool rotation) {
+  if (g.free_rotation && (rotation || g.free.empty())) return ".free_rotation";
+  return g.free.empty() ? "" : ".free";
+}
+}  // namespace
+
 template <int dim>
 grains::PeriodicBox<dim> periodic_box(const Case& c) {
   grains::PeriodicBox<dim> box;
@@ -427,23 +440,29 @@ grains::PeriodicBox<dim> coupled_periodic_box(const Case& c, const Vec<dim>& mes
 }
 
 template <int dim>
-void set_periodic(const Case& c, const grains::PeriodicBox<dim>& box, grains::GrainSystem<dim>& system) {
+void set_periodic(const Case& c, const grains::PeriodicBox<dim>& box, grains::GrainSystem<dim>& system,
+                  bool initial_overlaps) {
+  const std::vector<std::string> tags = c.fixed_tags();
   try {
-    system.set_periodic(box);
-  } catch (const Error& e) {
+    system.set_periodic(box, tags, initial_overlaps);  // (fixed group g is the set of tag tags[g])
+  } catch (const grains::FixedSetError& e) {
     // a free set the box does not take (GrainSystem::check_fixed_motions): its grain set's key
-    const std::string group = "fixed group ";
-    const std::vector<std::string> tags = c.fixed_tags();
-    if (e.where().rfind(group, 0) == 0) {
-      const std::size_t g = std::size_t(std::stoul(e.where().substr(group.size())));
+    const std::size_t g = std::size_t(e.group());
+    for (std::size_t i = 0; i < c.grains.size(); ++i)
+      if (c.grains[i].fixed && g < tags.size() && c.fixed_set_tag(i) == tags[g])
+        throw Error(e.message(),
+                    c.source + ": grains[" + std::to_string(i) + "]" + free_set_key(c.grains[i], e.rotation()) +
+                        " (with key periodic)",
+                    e.hint());
+    throw Error(e.message(), c.source + ": " + e.where() + " (key periodic)", e.hint());
+  } catch (const Error& e) {
+    // a free set's grain overlapping through the faces (validate_free_set_images): set "tag" (fixed group g)...
+    const std::string set = "set \"";
+    if (e.where().rfind(set, 0) == 0) {
+      const std::string tag = e.where().substr(set.size(), e.where().find('"', set.size()) - set.size());
       for (std::size_t i = 0; i < c.grains.size(); ++i)
-        if (c.grains[i].fixed && g < tags.size() && c.fixed_set_tag(i) == tags[g])
-          throw Error(e.message(),
-                      c.source + ": grains[" + std::to_string(i) + "]" +
-                          (!c.grains[i].free.empty()   ? ".free"
-                           : c.grains[i].free_rotation ? ".free_rotation"
-                                                       : "") +
-                          " (with key periodic)",
+        if (c.grains[i].fixed && c.fixed_set_tag(i) == tag)
+          throw Error(e.message(), c.source + ": grains[" + std::to_string(i) + "], " + e.where() + " (key periodic)",
                       e.hint());
     }
     throw Error(e.message(), c.source + ": " + e.where() + " (key periodic)", e.hint());
@@ -555,11 +574,11 @@ void set_fixed_motions(const Case& c, grains::GrainSystem<dim>& system) {
     }
     try {
       system.set_fixed_motion(group, m);
-    } catch (const Error& e) {
-      throw Error(e.message(),
-                  c.source + ": grains[" + std::to_string(i) + "]" +
-                      (!g.free.empty() ? ".free" : g.free_rotation ? ".free_rotation" : ""),
+    } catch (const grains::FixedSetError& e) {
+      throw Error(e.message(), c.source + ": grains[" + std::to_string(i) + "]" + free_set_key(g, e.rotation()),
                   e.hint());
+    } catch (const Error& e) {
+      throw Error(e.message(), c.source + ": grains[" + std::to_string(i) + "]" + free_set_key(g, false), e.hint());
     }
   }
 }
@@ -573,8 +592,8 @@ template grains::PeriodicBox<2> periodic_box<2>(const Case&);
 template grains::PeriodicBox<3> periodic_box<3>(const Case&);
 template grains::PeriodicBox<2> coupled_periodic_box<2>(const Case&, const Vec<2>&, const Vec<2>&);
 template grains::PeriodicBox<3> coupled_periodic_box<3>(const Case&, const Vec<3>&, const Vec<3>&);
-template void set_periodic<2>(const Case&, const grains::PeriodicBox<2>&, grains::GrainSystem<2>&);
-template void set_periodic<3>(const Case&, const grains::PeriodicBox<3>&, grains::GrainSystem<3>&);
+template void set_periodic<2>(const Case&, const grains::PeriodicBox<2>&, grains::GrainSystem<2>&, bool);
+template void set_periodic<3>(const Case&, const grains::PeriodicBox<3>&, grains::GrainSystem<3>&, bool);
 template Names build_system<3>(const Case&, grains::GrainSystem<3>&);
 template Names build_system<2>(const Case&, grains::GrainSystem<2>&, const grains::PeriodicBox<2>&);
 template Names build_system<3>(const Case&, grains::GrainSystem<3>&, const grains::PeriodicBox<3>&);
