@@ -4,7 +4,7 @@
 // Grains: d = 0.2 mm glass (2500 kg/m^3), frictionless, NSCD with the automatic sub-steps; fluid:
 // 1000 kg/m^3, 1e-3 Pa s, walls, P1-P1 with the default direct solver; Di Felice drag, PCM porosity,
 // staggered scheme (or GRAINFLOW_SCHEME=pc; GRAINFLOW_EXACT_MOMENTUM=1 for CoupledParameters::exact_momentum;
-// GRAINFLOW_NEWTON=1 for CoupledParameters::drag_linearisation = newton);
+// GRAINFLOW_NEWTON=1 for CoupledParameters::drag_linearisation = newton, GRAINFLOW_AUTO=1 for automatic);
 // dt = 2 ms. One coupled step = porosity, drag, fluid
 // solve, forces, grain sub-steps. Timed: CPU time (user + sys, getrusage) of `steps` steps after 6
 // warm-up steps; run with OMP_NUM_THREADS=1 for per-core figures.
@@ -101,6 +101,7 @@ int run(int n_target, int steps) {
     cp.scheme = CouplingScheme::predictor_corrector;
   cp.exact_momentum = std::getenv("GRAINFLOW_EXACT_MOMENTUM") != nullptr;
   if (std::getenv("GRAINFLOW_NEWTON") != nullptr) cp.drag_linearisation = DragLinearisation::newton;
+  if (std::getenv("GRAINFLOW_AUTO") != nullptr) cp.drag_linearisation = DragLinearisation::automatic;
   CoupledStepper<dim> stepper(grains, fluid, m, cp);
   const double dt = 2e-3;
   // Warm-up: the fluid's symbolic factorisation, and the start-up transient (the first steps' pressure

@@ -319,12 +319,14 @@ namespace {
 struct PeriodicBalance {
   double worst = 0.0, first_step = 0.0, largest_pressure = 0.0, max_factor = 0.0;
   std::vector<double> speed, slip;  // |v| of the first grain and |u(x) - v| at it after each step
+  int newton_grain_steps = 0, grain_steps = 0;  // the steps' sums of n_newton_drag and of the grains
 };
 
 template <int dim>
 PeriodicBalance periodic_balance(bool exact, PorosityMethod porosity = PorosityMethod::centroid,
-                                 DragLinearisation linearisation = DragLinearisation::picard, double mu = 1.0) {
-  const double box = 4.0, rho_f = 1.0, rho_p = 2.0, dt = 0.05, d = 0.1;
+                                 DragLinearisation linearisation = DragLinearisation::picard, double mu = 1.0,
+                                 double rho_p = 2.0) {
+  const double box = 4.0, rho_f = 1.0, dt = 0.05, d = 0.1;
   std::array<int, dim> cells;
   cells.fill(8);
   const auto m = mesh::structured_box<dim>(Vec<dim>::Zero(), Vec<dim>::Constant(box), cells);
@@ -376,6 +378,8 @@ PeriodicBalance periodic_balance(bool exact, PorosityMethod porosity = PorosityM
     EXPECT_GE(r.grains.n_substeps, 4);
     contact = contact || r.grains.n_contact_updates > 0;
     result.max_factor = std::max(result.max_factor, r.max_implicit_factor);
+    result.newton_grain_steps += r.n_newton_drag;
+    result.grain_steps += static_cast<int>(grains.n_bodies());
     Vec<dim> p_new = Vec<dim>::Zero(), pressure_force = Vec<dim>::Zero();
     for (std::size_t b = 0; b < grains.n_bodies(); ++b) {
       p_new += grains.mass(static_cast<int>(b)) * grains.bodies.v[b];
@@ -472,6 +476,33 @@ TEST(Momentum, FluidPlusGrainsConserveMomentumPerStepWithNewtonDrag) {
   EXPECT_LT(exact3.worst, 1e-10);
   std::printf("[momentum periodic, newton] default %.2e (first step %.2e), 3D exact %.2e\n", lagged.worst,
               lagged.first_step, exact3.worst);
+}
+
+// The same balance with drag_linearisation = automatic (coupled_stepper.hpp, "Drag linearisation") at mu = 0.01 with
+// light grains, rho_p / rho_f = 0.2 (b = beta dt / m up to 8, k ~ 0.3 at the start, falling as they slow down: k b >
+// 1 while they are fast), which take the tangent (weight theta > 0) while Picard's factor (1 - k b) / (1 + b) is
+// negative and Picard after: both kinds of grain step occur (asserted), and fluid + grains conserve momentum per
+// step to 1e-10 of the initial momentum (round-off, as above), 2D (PCM, OCM) and 3D. Measured: see the printout
+// (docs/coupling.md). With the tangent's E left out of the fluid's drag velocity the balance fails.
+TEST(Momentum, FluidPlusGrainsConserveMomentumPerStepWithAutomaticDrag) {
+  for (const PorosityMethod porosity : {PorosityMethod::centroid, PorosityMethod::overlap}) {
+    const PeriodicBalance exact = periodic_balance<2>(true, porosity, DragLinearisation::automatic, 0.01, 0.2);
+    EXPECT_LT(exact.worst, 1e-10);
+    EXPECT_LT(exact.largest_pressure, 1e-10);
+    EXPECT_GT(exact.newton_grain_steps, 0);
+    EXPECT_LT(exact.newton_grain_steps, exact.grain_steps);
+    std::printf(
+        "[momentum periodic, auto, %s] beta dt / m = %.2f, Newton in %d of %d grain steps, per-step imbalance / "
+        "initial momentum %.2e\n",
+        porosity == PorosityMethod::overlap ? "ocm" : "pcm", exact.max_factor, exact.newton_grain_steps,
+        exact.grain_steps, exact.worst);
+  }
+  const PeriodicBalance exact3 =
+      periodic_balance<3>(true, PorosityMethod::centroid, DragLinearisation::automatic, 0.01, 0.2);
+  EXPECT_LT(exact3.worst, 1e-10);
+  EXPECT_GT(exact3.newton_grain_steps, 0);
+  std::printf("[momentum periodic, auto] 3D: Newton in %d of %d grain steps, imbalance %.2e\n",
+              exact3.newton_grain_steps, exact3.grain_steps, exact3.worst);
 }
 
 // The exact exchange is written for the staggered scheme: with the predictor-corrector the stepper

@@ -10,6 +10,7 @@
 // as the terminal-velocity tests).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -33,6 +34,8 @@ struct Grain {
   double dt = 0.01;
   int steps = 40;
   DragLinearisation linearisation = DragLinearisation::picard;
+  CouplingScheme scheme = CouplingScheme::staggered;
+  bool implicit = true;  // implicit grain drag
 };
 
 // Root of |rho_p - rho_f| g V = beta(U) U (sphere of diameter d, Schiller-Naumann): Newton on ln U.
@@ -53,6 +56,7 @@ struct Path {
   // coefficient, and its pressure-coupling term against V^2 dt / (m (1 + a)) (test NewtonDrag.GrainStepAnd...).
   double factor_mismatch = 0.0, kappa_mismatch = 0.0;
   std::vector<double> slip, v, y;  // per step: the slip along gravity's axis (v - u(x_g)), v, the height
+  std::vector<int> n_newton;       // per step: the report's n_newton_drag
 };
 
 Path run(const Grain& c) {
@@ -69,6 +73,8 @@ Path run(const Grain& c) {
   cp.drag = DragLaw::schiller_naumann;
   cp.porosity = PorosityMethod::overlap;
   cp.drag_linearisation = c.linearisation;
+  cp.scheme = c.scheme;
+  cp.implicit_grain_drag = c.implicit;
   CoupledStepper<2> stepper(grains, fluid, m, cp);
   Path p;
   p.ut = terminal_velocity(c);
@@ -86,6 +92,7 @@ Path run(const Grain& c) {
     p.v.push_back(v);
     p.slip.push_back(v - stepper.fluid_velocity_at_grains()[0].y());
     p.y.push_back(grains.bodies.x[0].y());
+    p.n_newton.push_back(r.n_newton_drag);
   }
   return p;
 }
@@ -249,4 +256,199 @@ TEST(NewtonDrag, RefusesThePredictorCorrectorAndExplicitDrag) {
   CoupledParameters cp;
   cp.drag_linearisation = DragLinearisation::newton;
   EXPECT_NO_THROW(CoupledStepper<2>(grains, fluid, m, cp));
+}
+
+namespace {
+
+// The light grain of NewtonDrag.LightGrainRisesToTheLawsTerminalVelocityWithoutRinging (rho_p / rho_f = 0.1, Re 66).
+Grain light_grain() {
+  Grain c;
+  c.d = 0.0125;
+  c.mu = 0.00125;
+  c.g = 3876.0;
+  c.cells = 16;  // h = 20 d
+  c.y0 = 1.5;
+  c.dt = 0.002;
+  c.steps = 30;
+  return c;
+}
+
+// The heavy grain of NewtonDrag.HeavyGrainErrorStaysOfPicardsOrder at Re 53 (rho_p / rho_f = 2, k 0.48, b 0.12).
+Grain heavy_grain(double mu = 0.0002) {
+  Grain c;
+  c.d = 0.05;
+  c.rho_p = 2.0;
+  c.mu = mu;
+  c.g = 1.0;
+  c.y0 = 3.0;
+  c.dt = 0.05;
+  c.steps = 60;
+  return c;
+}
+
+// DragAmplification for the lone grain at its terminal velocity: a = dt beta_p(U_t) / (rho_p V) (the disk's
+// beta / m is the sphere's), ring = k a, across 0.
+DragAmplification predicted(const Grain& c) {
+  const double ut = terminal_velocity(c), k = slip_exponent<SchillerNaumann>(c.d, 1.0, ut, c.rho_f, c.mu);
+  const double a =
+      c.dt * SchillerNaumann::beta(c.d, 1.0, ut, c.rho_f, c.mu) / (c.rho_p * std::numbers::pi * c.d * c.d * c.d / 6.0);
+  return {a, k * a, 0.0};
+}
+
+// The measured factor per step of the slip error e_n = |slip_n| / U_t - 1: the median of e_(n+1) / e_n over the
+// first four steps n >= 2 (the first two are far from the balance: from rest the first overshoots to 2.7 U_t)
+// with |e_n| > floor and |e_(n+1)| > floor / 4 (below, the grain's drift through the mesh and the fluid's slow
+// start, ~1e-3 of U_t, which also makes a heavy grain's last few per cent decay more slowly than its own factor).
+double measured_factor(const Path& p, double floor) {
+  std::vector<double> ratios;
+  for (std::size_t n = 2; n + 1 < p.slip.size() && ratios.size() < 4; ++n) {
+    const double e0 = std::abs(p.slip[n]) / p.ut - 1.0, e1 = std::abs(p.slip[n + 1]) / p.ut - 1.0;
+    if (std::abs(e0) > floor && std::abs(e1) > floor / 4) ratios.push_back(e1 / e0);
+  }
+  if (ratios.empty()) return std::nan("");
+  std::sort(ratios.begin(), ratios.end());
+  return ratios[ratios.size() / 2];
+}
+
+}  // namespace
+
+// The slip error's factor per step (DragAmplification, coupled_stepper.hpp "Drag linearisation": Picard's (1 - k a)
+// / (1 + a), Newton's 1 / (1 + (1 + k) a) for a lone grain, a = beta dt / m, the fluid's velocity held; automatic's
+// tangent weight theta = 1 - 1 / (k a) where k a > 1 makes it 0) against the measured ratio of successive errors, for
+// the light grain (rho_p / rho_f = 0.1, Re 66, k 0.50) at dt = 1, 2, 4 ms (a = 5.3, 10.6, 21) and a heavy one
+// (rho_p / rho_f = 2, Re 1.5, k 0.11, a 0.43, dt = 0.05; automatic is picard there). Tolerance 0.1 on the factor (the
+// linearisation about U_t holds to O(e): the errors measured are 0.3-0.002 of U_t, and the fluid's own response to
+// the grain's drag, left out of the estimate, is 0.2 % of it in solid fraction). Measured (predicted): Picard -0.274
+// (-0.261), -0.349 (-0.370), -0.381 (-0.432); Newton +0.102 (+0.112), +0.054 (+0.059), +0.026 (+0.031); heavy Picard
+// +0.689 (+0.666), Newton +0.697 (+0.677); automatic: see the printout.
+TEST(AutoDrag, AmplificationFactorsMatchTheMeasuredRatiosOfSuccessiveErrors) {
+  struct Case {
+    Grain c;
+    const char* what;
+  };
+  std::vector<Case> points;
+  for (const double dt : {0.001, 0.002, 0.004}) {
+    Grain c = light_grain();
+    c.dt = dt;
+    c.steps = static_cast<int>(0.06 / dt + 0.5);
+    points.push_back({c, "light"});
+  }
+  points.push_back({heavy_grain(0.002), "heavy"});
+  for (const auto& [c0, what] : points) {
+    for (const auto l : {DragLinearisation::picard, DragLinearisation::newton, DragLinearisation::automatic}) {
+      Grain c = c0;
+      c.linearisation = l;
+      const Path p = run(c);
+      const DragAmplification f = predicted(c);
+      const double expected = l == DragLinearisation::picard   ? f.picard()
+                              : l == DragLinearisation::newton ? f.newton()
+                                                               : f.factor(f.tangent_weight());
+      const double measured = measured_factor(p, 2e-3);
+      const char* name = l == DragLinearisation::picard ? "picard" : l == DragLinearisation::newton ? "newton" : "auto";
+      std::printf(
+          "[amplification, %s grain, dt %g, %s] k(U_t) %.3f, a %.2f, theta %.3f: predicted %+.3f, measured "
+          "%+.3f; e_n:",
+          what, c.dt, name, p.k, f.a, f.tangent_weight(), expected, measured);
+      for (std::size_t n = 0; n < std::min<std::size_t>(p.slip.size(), 9); ++n)
+        std::printf(" %+.2e", std::abs(p.slip[n]) / p.ut - 1.0);
+      std::printf("\n");
+      if (std::isnan(measured)) {
+        // The error falls below the floor within two steps where the factor is small: nothing to compare.
+        EXPECT_LT(std::abs(expected), 0.1) << what << " " << c.dt << " " << name;
+        continue;
+      }
+      EXPECT_NEAR(measured, expected, 0.1) << what << " " << c.dt << " " << name;
+    }
+  }
+}
+
+// drag_linearisation = automatic (coupled_stepper.hpp, "Drag linearisation"): the light grain (Picard's factor
+// -0.37, Newton's +0.06) takes the tangent with weight theta = 1 - 1 / (k a) = 0.81 at U_t at every step but the
+// first (from rest: k = 0, Picard), and rises to its terminal velocity without ringing (no sign change of the slip's
+// step-to-step change above 0.01 U_t, as newton), its error at the third and fourth steps smaller than Picard's and
+// Newton's (measured +0.028 and -7.8e-4 of U_t; Picard +0.142, -0.050; Newton +0.054, +0.0029); the heavy grains
+// (Re 1.5 and 53: Picard's factor +0.67 and +0.84, positive) are picard's bit for bit, never the tangent. Fails with
+// the weight 0 (the light grain rings: 3 sign changes) or 1 for every body (the heavy paths differ).
+TEST(AutoDrag, LightGrainRisesWithoutRingingHeavyGrainsStayPicardBitForBit) {
+  Grain c = light_grain();
+  const Path picard = run(c);
+  c.linearisation = DragLinearisation::newton;
+  const Path newton = run(c);
+  c.linearisation = DragLinearisation::automatic;
+  const Path automatic = run(c);
+  print("light grain, auto", automatic);
+  EXPECT_GT(predicted(c).tangent_weight(), 0.7);
+  EXPECT_EQ(sign_changes(automatic, 1e-2), 0);
+  EXPECT_NEAR(std::abs(automatic.slip.back()) / automatic.ut, 1.0, 0.01);
+  for (std::size_t n = 2; n < 4; ++n) {  // from the fifth step all three are at the drift's floor, 1e-3
+    const double e = std::abs(std::abs(automatic.slip[n]) / automatic.ut - 1.0);
+    EXPECT_LT(e, std::abs(std::abs(picard.slip[n]) / picard.ut - 1.0)) << n;
+    EXPECT_LT(e, std::abs(std::abs(newton.slip[n]) / newton.ut - 1.0)) << n;
+  }
+  int tangent_steps = 0;
+  for (const int k : automatic.n_newton) tangent_steps += k > 0 ? 1 : 0;
+  EXPECT_GE(tangent_steps, c.steps - 1);
+  for (const double mu : {0.002, 0.0002}) {
+    Grain h = heavy_grain(mu);
+    const Path heavy_picard = run(h);
+    h.linearisation = DragLinearisation::automatic;
+    const Path heavy = run(h);
+    EXPECT_EQ(predicted(h).tangent_weight(), 0.0) << mu;
+    EXPECT_GT(predicted(h).picard(), 0.0) << mu;
+    EXPECT_EQ(heavy.v, heavy_picard.v) << mu;
+    EXPECT_EQ(heavy.slip, heavy_picard.slip) << mu;
+    for (const int k : heavy.n_newton) EXPECT_EQ(k, 0) << mu;
+    std::printf("[auto, heavy grain, mu %g] picard factor %+.3f, newton %+.3f: picard at every step\n", mu,
+                predicted(h).picard(), predicted(h).newton());
+  }
+}
+
+// automatic falls back to picard where newton is refused (the predictor-corrector, explicit grain drag): accepted,
+// and the light grain's path is picard's bit for bit there (no tangent step), at time steps where the staggered
+// implicit scheme's auto takes the tangent (k a > 1). Fails with the fallback removed (explicit drag).
+TEST(AutoDrag, IsPicardWithThePredictorCorrectorAndExplicitDrag) {
+  for (const bool corrector : {true, false}) {
+    Grain c = light_grain();
+    c.steps = 10;
+    if (corrector)
+      c.scheme = CouplingScheme::predictor_corrector;
+    else {
+      c.implicit = false;
+      c.steps = 3;  // explicit drag is unstable here (a > 2): the grain leaves the box after a few more steps
+      c.dt = 5e-4;  // a = beta dt / m = 2.6 at U_t, k a = 1.3: auto's weight would be 0.24
+    }
+    const Path picard = run(c);
+    c.linearisation = DragLinearisation::automatic;
+    const Path automatic = run(c);
+    EXPECT_EQ(automatic.v, picard.v) << corrector;
+    for (const int k : automatic.n_newton) EXPECT_EQ(k, 0) << corrector;
+  }
+}
+
+// drag_linearisation = automatic evaluates k only for the bodies and sets whose implicit factor a exceeds
+// 1 / 2 (choose_drag_linearisation's screen: Picard's ring = dt sum p k (s . t)^2 / M <= k_max a cannot exceed 1
+// there while every k is below 2). Every law's k = slip_exponent over eps in [0.3, 1] (step 0.05) and Re from 1e-3 to
+// 1e5 (40 points a decade, d = 1 mm in water, each also at w (1 +- 3e-5): Schiller-Naumann's switch at Re = 1000 is
+// straddled): finite and below 2. Measured: the largest 1.000 (Schiller-Naumann, Ergun, Wen-Yu, Gidaspow: their
+// quadratic limits), 0.976-0.977 (Di Felice, Beetstra, Rong).
+TEST(AutoDrag, SlipExponentStaysWellBelowTheScreensBound) {
+  const double d = 1e-3, rho = 1000.0, mu = 1e-3;
+  double largest = 0.0;
+  for (const DragLaw law : all_drag_laws) {
+    double law_largest = 0.0;
+    for (int i = 0; i <= 14; ++i) {
+      const double eps = 0.3 + 0.05 * i;
+      for (int j = 0; j <= 320; ++j) {
+        const double re = std::pow(10.0, -3.0 + j / 40.0), w = re * mu / (rho * d);
+        for (const double f : {1.0, 1.0 + 3e-5, 1.0 - 3e-5}) {
+          const double k = drag_slip_exponent(law, d, eps, w * f, rho, mu);
+          EXPECT_TRUE(std::isfinite(k)) << drag_law_name(law) << " eps " << eps << " Re " << re;
+          law_largest = std::max(law_largest, k);
+        }
+      }
+    }
+    std::printf("[slip exponent] %s: largest k %.3f\n", std::string(drag_law_name(law)).c_str(), law_largest);
+    largest = std::max(largest, law_largest);
+  }
+  EXPECT_LT(largest, 2.0);
 }

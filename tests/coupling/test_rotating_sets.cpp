@@ -689,19 +689,23 @@ namespace {
 struct FlapRing {
   double alternation = 0.0, factor = 0.0, w_end = 0.0, angle_end = 0.0, highest = 0.0;
   int sign_changes = 0;
+  int newton_steps = 0;  // steps with a grain on Newton's tangent (CoupledReport::n_newton_drag > 0)
   std::vector<double> w;
 };
 
-FlapRing light_flap_ring(bool newton, bool ocm, double rho_s, double dt = 0.002, int steps = 150) {
+FlapRing light_flap_ring(bool newton, bool ocm, double rho_s, double dt = 0.002, int steps = 150,
+                         bool automatic = false) {
   LightFlap flap(0.08, 20, rho_s);
   CoupledParameters cp;
   cp.drag = DragLaw::di_felice;
   cp.porosity = ocm ? PorosityMethod::overlap : PorosityMethod::centroid;
-  cp.drag_linearisation = newton ? DragLinearisation::newton : DragLinearisation::picard;
+  cp.drag_linearisation = automatic ? DragLinearisation::automatic
+                          : newton  ? DragLinearisation::newton
+                                    : DragLinearisation::picard;
   CoupledStepper<2> stepper(flap.grains, flap.fluid, flap.m, cp);
   FlapRing r;
   for (int s = 0; s < steps; ++s) {
-    stepper.step(dt);
+    r.newton_steps += stepper.step(dt).n_newton_drag > 0 ? 1 : 0;
     r.w.push_back(flap.grains.fixed_set_angular_velocity(0));
     for (int q = 0; q < 14; ++q) r.highest = std::max(r.highest, flap.grains.particle_position(q).y() + 5e-4);
   }
@@ -767,6 +771,31 @@ TEST(RotatingSetInAFluid, NewtonDragRemovesTheLightFlapsRing) {
         "(factor %.2f, %d)\n",
         dt, 100 * p.alternation, p.factor, p.sign_changes, 100 * n.alternation, n.factor, n.sign_changes);
   }
+}
+
+// (iv f) drag_linearisation = automatic (coupled_stepper.hpp, "Drag linearisation"): the rotating set's mode (t_q =
+// n x r_q about the pivot, I its moment of inertia) gives the tangent's weight theta for all its grains. The light
+// flap of (iv e) (OCM, 2 ms, rho_s / rho_f = 0.02), whose Picard step rings, takes the tangent (theta > 0) at 140
+// steps of 150 or more and loses the ring as newton does (alternation below 0.3 %, Picard's 1.32 %; measured 0.13 %,
+// as Newton's, 143 steps; a hard switch to Newton where Picard rings, tried first, left 0.45 % from the switches'
+// kicks); a heavy flap (rho_s = 2500 kg/m^3, b 125 times smaller) stays picard bit for bit, 40 steps. Fails with the
+// weight 0 (the light flap's alternation) or 1 for every set (the heavy flap's path differs).
+TEST(RotatingSetInAFluid, AutomaticDragTakesNewtonForTheLightFlapOnly) {
+  const FlapRing newton = light_flap_ring(true, true, 20.0),
+                 automatic = light_flap_ring(false, true, 20.0, 0.002, 150, true);
+  std::printf(
+      "[light flap, auto] alternation %.2f %% (newton's %.2f %%), ring factor %.2f, %d sign changes, Newton in %d of "
+      "150 steps, bit for bit newton's: %s\n",
+      100 * automatic.alternation, 100 * newton.alternation, automatic.factor, automatic.sign_changes,
+      automatic.newton_steps, automatic.w == newton.w ? "yes" : "no");
+  EXPECT_LT(automatic.alternation, 3e-3);
+  EXPECT_GE(automatic.newton_steps, 140);
+  const FlapRing heavy_picard = light_flap_ring(false, true, 2500.0, 0.002, 40),
+                 heavy = light_flap_ring(false, true, 2500.0, 0.002, 40, true);
+  std::printf("[heavy flap, auto] Newton in %d of 40 steps, w at the end %.5f rad/s (picard %.5f)\n",
+              heavy.newton_steps, heavy.w_end, heavy_picard.w_end);
+  EXPECT_EQ(heavy.newton_steps, 0);
+  EXPECT_EQ(heavy.w, heavy_picard.w);
 }
 
 namespace {

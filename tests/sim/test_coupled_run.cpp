@@ -750,6 +750,41 @@ tag = "vane"
               io::read_monitor_csv(picard + "/monitors.csv").column("angle_vane").back());
 }
 
+// coupling.drag_linearisation = "auto" (coupled_stepper.hpp, "Drag linearisation"): the choice per body and set is
+// made from the step's start state (k, beta, the masses, dt), so the checkpoint holds nothing new and a run cut at
+// 0.04 s restarts bit for bit: the rain of beads, and the light hinged vane of the test above, whose set's Picard
+// step rings and takes Newton (its path differs from picard's, asserted, so the choice does act).
+TEST(CoupledRun, AutomaticDragLinearisationRestartsExactly) {
+  expect_exact_restart({"coupling.drag_linearisation=auto"}, "auto");
+  const std::string text = std::string(rain_2d) + R"(drag_linearisation = "auto"
+[[materials]]
+name = "light"
+density = 50.0
+[[grains]]
+generator = "lattice"
+min = [0.004, 0.012]
+max = [0.018, 0.0131]
+radius = 5e-4
+material = "light"
+fixed = true
+free_rotation = true
+pivot = [0.0035, 0.0125]
+tag = "vane"
+)";
+  const auto [ma, mb] = straight_and_restarted_to_008(write_case("auto-vane", text), "auto-vane");
+  ASSERT_EQ(ma.rows.size(), 41u);
+  for (const std::string c : {"angle_vane", "angular_velocity_vane", "fluid_torque_vane_z", "kinetic_energy"}) {
+    EXPECT_EQ(ma.column(c), mb.column(c)) << c;
+  }
+  const std::string picard = scratch("auto-vane-picard");
+  sim::run_case(
+      sim::load_case(write_case("auto-vane-picard", text), {"time.end=0.08", "coupling.drag_linearisation=picard"}),
+      quiet(picard));
+  EXPECT_NE(io::read_monitor_csv(picard + "/monitors.csv").column("angle_vane"), ma.column("angle_vane"));
+  std::printf("[coupled auto] vane angle at 0.08 s %.6e rad (picard %.6e)\n", ma.column("angle_vane").back(),
+              io::read_monitor_csv(picard + "/monitors.csv").column("angle_vane").back());
+}
+
 // A fixed set's tag that is also a fluid boundary's name would give two fluid_force_<name>_* columns of
 // one name in monitors.csv: refused at load, naming the key.
 TEST(CoupledRun, FixedSetTaggedAsAFluidBoundaryIsRefused) {

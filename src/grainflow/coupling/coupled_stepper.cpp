@@ -1,5 +1,6 @@
 #include "grainflow/coupling/coupled_stepper.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -519,7 +520,7 @@ bool CoupledStepper<dim>::interpolate(const std::vector<double>& nodal, int nc, 
 }
 
 template <int dim>
-void CoupledStepper<dim>::drag_step(CoupledReport& report) {
+void CoupledStepper<dim>::drag_step(CoupledReport& report, double dt) {
   const std::size_t n = x_.size();
   const auto n_nodes = static_cast<std::size_t>(mesh_->n_nodes());
   beta_.assign(n, 0.0);
@@ -533,6 +534,19 @@ void CoupledStepper<dim>::drag_step(CoupledReport& report) {
   default_law_beta_.assign(n, 0.0);
   default_ug_.assign(n, Point::Zero());
   int n_invalid = 0, first_invalid = -1;
+  // automatic (file comment, "Drag linearisation"): the staggered scheme with implicit grain drag only
+  // (picard otherwise: dt is 0 in the predictor-corrector's calls).
+  const bool automatic = parameters_.drag_linearisation == DragLinearisation::automatic && dt > 0.0 &&
+                         parameters_.scheme == CouplingScheme::staggered && parameters_.implicit_grain_drag;
+  if (automatic) {
+    auto_k_.assign(n, 0.0);
+    auto_law_.assign(n, 0.0);
+    auto_shell_.assign(n, 0.0);
+    auto_free_.assign(n, 0.0);
+    auto_eps_.assign(n, 0.0);
+    auto_beta_sphere_.assign(n, 0.0);
+    auto_slip_.assign(n, Point::Zero());
+  }
   // The fluid's velocity averaged over grain g's shell (its sample points' weights).
   auto shell_velocity = [&](std::size_t g) {
     Point shell = Point::Zero();
@@ -611,6 +625,15 @@ void CoupledStepper<dim>::drag_step(CoupledReport& report) {
       double newton = 0.0;
       if (parameters_.drag_linearisation == DragLinearisation::newton && w_law > 0.0 && shell_target_[g] == 0.0)
         newton = std::max(0.0, slip_exponent<Law>(d, eps, slip, rho, mu, beta_sphere));
+      if (automatic) {  // Picard's coefficients here; choose_drag_linearisation adds the tangent where it takes it
+        if (w_law > 0.0 && shell_target_[g] == 0.0) auto_beta_sphere_[g] = beta_sphere;  // eligible (> 0)
+        auto_eps_[g] = eps;
+        auto_law_[g] = w_law * beta_law;
+        auto_shell_[g] = sigma * beta_shell;
+        auto_free_[g] = (1.0 - w) * beta_free;
+        auto_slip_[g] = ug - v_[g];
+      }
+      if (newton > 0.0) ++report.n_newton_drag;
       if (newton > 0.0) {
         beta_[g] = sigma * beta_shell + w_law * beta_law * (1.0 + newton) + beta_resolved_[g];
         beta_stiff_[g] = sigma * beta_shell + w_law * beta_law * (1.0 + newton) + (1.0 - w) * beta_free;
@@ -645,6 +668,7 @@ void CoupledStepper<dim>::drag_step(CoupledReport& report) {
   });
   report.n_outside_validity = n_invalid;
   report.first_outside_validity = first_invalid;
+  if (automatic) choose_drag_linearisation(dt, report);
   // PCM gives a grain wider than its element the P1 weights of that one element as its node shares,
   // so the penalisation would hold a body one element wide whatever its diameter: refused.
   if (!ocm_ && report.n_resolved > 0)
@@ -821,6 +845,189 @@ void CoupledStepper<dim>::drag_step(CoupledReport& report) {
   bool any_resolved = false;
   for (double b : beta_resolved_) any_resolved = any_resolved || b > 0.0;
   if (any_resolved && !fluid_->parameters().steady) u_nodal_start_ = fluid_->velocity();
+}
+
+template <int dim>
+void CoupledStepper<dim>::choose_drag_linearisation(double dt, CoupledReport& report) {
+  // DragAmplification's sums for each mode (hpp), the fluid's velocity held. A free body: its translation along
+  // the direction e where ring is largest, the top eigenvector of S = sum_q p_q k_q s_q s_q^T (a lone grain: its
+  // slip; ring = dt lambda_max(S) / m, across = dt (tr S - lambda_max) / m, a = dt sum beta_stiff / m; the other
+  // directions ring less; a cluster's rotation, whose torque is held scaled by the translation's 1 / (1 + a), is
+  // not a mode of its own here). A driven fixed set: its translation along its free axes (S projected on them, M
+  // its mass) and its rotation about its axis (t_q = n x r_q, M its moment of inertia), the larger weight of the
+  // two (the factor grows with theta: neither mode then rings). Prescribed bodies (no motion of their own):
+  // picard. Screen: ring <= k_max a with k_max the largest k of the grains, so a mode with a <= 1 / auto_k_bound
+  // cannot ring for k below auto_k_bound = 2 (every law's k is at most 1.000 over eps in [0.3, 1], Re in [1e-3,
+  // 1e5]: AutoDrag.SlipExponentStaysWellBelowTheScreensBound): k is evaluated only for the grains of the other
+  // bodies and sets (heavy grains at ordinary steps, a ~ 0.01-0.1, cost the sums alone).
+  constexpr double auto_k_bound = 2.0;
+  const auto& g = *grains_;
+  const auto& bodies = g.bodies;
+  const std::size_t n = x_.size(), n_bodies = g.n_bodies();
+  const int n_groups = g.n_fixed_groups();
+  using Matrix = Eigen::Matrix<double, dim, dim>;
+  auto largest = [](const Matrix& m) {
+    Eigen::SelfAdjointEigenSolver<Matrix> solver;
+    solver.computeDirect(m, Eigen::EigenvaluesOnly);
+    return solver.eigenvalues().maxCoeff();
+  };
+  auto ring_part = [&](std::size_t q) {  // p k s s^T / |s|^2
+    const double s2 = auto_slip_[q].squaredNorm();
+    return Matrix(s2 > 0.0 ? Matrix(auto_law_[q] * auto_k_[q] / s2 * (auto_slip_[q] * auto_slip_[q].transpose()))
+                           : Matrix(Matrix::Zero()));
+  };
+  auto_body_theta_.assign(n_bodies, 0.0);
+  auto_group_theta_.assign(static_cast<std::size_t>(n_groups), 0.0);
+  auto& stiff = auto_body_stiff_;
+  auto& trace = auto_body_trace_;
+  stiff.assign(n_bodies, 0.0);
+  trace.assign(n_bodies, 0.0);
+  auto_body_count_.assign(n_bodies, 0);
+  // A driven set's modes: translation (its free axes; mass M) and rotation (axis n about c; inertia I).
+  auto set_mass = [&](int group) {
+    double mass = 0.0;
+    const auto tag = static_cast<unsigned char>(group + 1);
+    for (std::size_t b = 0; b < n_bodies; ++b)
+      if (bodies.fixed[b] == tag) mass += g.mass(static_cast<int>(b));
+    const auto* motion = g.fixed_motion(group);
+    return motion->mass > 0.0 ? motion->mass : mass;
+  };
+  // The screen's implicit factors: per free body dt sum beta_stiff / m; per driven set the larger of its modes'.
+  for (std::size_t q = 0; q < n; ++q) {
+    const auto b = static_cast<std::size_t>(g.particles.body[q]);
+    stiff[b] += beta_stiff_[q];
+  }
+  std::vector<double>& set_factor = auto_group_factor_;
+  set_factor.assign(static_cast<std::size_t>(n_groups), 0.0);
+  for (int group = 0; group < n_groups; ++group) {
+    const auto* motion = g.fixed_motion(group);
+    if (!motion || !motion->driven()) continue;
+    const auto tag = static_cast<unsigned char>(group + 1);
+    double a = 0.0;
+    if (motion->any_free()) {
+      double sum = 0.0;
+      for (std::size_t b = 0; b < n_bodies; ++b)
+        if (bodies.fixed[b] == tag) sum += stiff[b];
+      const double mass = set_mass(group);
+      if (mass > 0.0) a = dt * sum / mass;
+    }
+    if (motion->free_rotation) {
+      const Point c = rotation_centre(group);
+      const Spin axis = rotation_axis(group);
+      double sum = 0.0;
+      for (std::size_t q = 0; q < n; ++q)
+        if (bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag)
+          sum += beta_stiff_[q] * Dim<dim>::spin_cross(axis, Point(x_[q] - c)).squaredNorm();
+      const double inertia = g.fixed_set_inertia(group);
+      if (inertia > 0.0) a = std::max(a, dt * sum / inertia);
+    }
+    set_factor[static_cast<std::size_t>(group)] = a;
+  }
+  // k for the grains of the bodies and sets the screen keeps (drag_step's arguments: bit for bit newton's k).
+  const double rho = fluid_->parameters().density, mu = fluid_->parameters().viscosity;
+  bool any = false;
+  visit_drag_law(parameters_.drag, [&](auto law) {
+    using Law = decltype(law);
+    for (std::size_t q = 0; q < n; ++q) {
+      if (!(auto_beta_sphere_[q] > 0.0)) continue;  // not eligible (drag_step)
+      const auto b = static_cast<std::size_t>(g.particles.body[q]);
+      double a = 0.0;
+      if (!bodies.fixed[b])
+        a = bodies.inverse_mass[b] > 0.0 ? dt * bodies.inverse_mass[b] * stiff[b] : 0.0;
+      else
+        a = set_factor[static_cast<std::size_t>(bodies.fixed[b] - 1)];
+      if (!(a * auto_k_bound > 1.0)) continue;
+      auto_k_[q] = std::max(
+          0.0, slip_exponent<Law>(2.0 * radius_[q], auto_eps_[q], auto_slip_[q].norm(), rho, mu, auto_beta_sphere_[q]));
+      any = any || auto_k_[q] > 0.0;
+    }
+  });
+  if (!any) return;  // picard for every grain
+  // Free bodies: ring and across per body (a lone grain's S has rank one: lambda_max = tr S).
+  for (std::size_t q = 0; q < n; ++q) {
+    const auto b = static_cast<std::size_t>(g.particles.body[q]);
+    if (bodies.fixed[b] || !(auto_k_[q] > 0.0)) continue;
+    trace[b] += auto_law_[q] * auto_k_[q];
+    ++auto_body_count_[b];
+  }
+  bool clusters = false;
+  for (std::size_t b = 0; b < n_bodies; ++b) clusters = clusters || auto_body_count_[b] > 1;
+  if (clusters) {
+    auto_ring_.assign(n_bodies, Matrix::Zero());
+    for (std::size_t q = 0; q < n; ++q) {
+      const auto b = static_cast<std::size_t>(g.particles.body[q]);
+      if (!bodies.fixed[b] && auto_body_count_[b] > 1 && auto_k_[q] > 0.0) auto_ring_[b] += ring_part(q);
+    }
+  }
+  for (std::size_t b = 0; b < n_bodies; ++b) {
+    if (!(trace[b] > 0.0)) continue;
+    const double scale = dt * bodies.inverse_mass[b];
+    const double top = auto_body_count_[b] > 1 ? largest(auto_ring_[b]) : trace[b];
+    auto_body_theta_[b] = DragAmplification{scale * stiff[b], scale * top, scale * (trace[b] - top)}.tangent_weight();
+  }
+  // Driven fixed sets.
+  for (int group = 0; group < n_groups; ++group) {
+    const auto* motion = g.fixed_motion(group);
+    if (!motion || !motion->driven() || !(set_factor[static_cast<std::size_t>(group)] * auto_k_bound > 1.0)) continue;
+    const auto tag = static_cast<unsigned char>(group + 1);
+    double theta = 0.0;
+    if (motion->any_free()) {
+      double sum_stiff = 0.0, sum_trace = 0.0;
+      Matrix s = Matrix::Zero();
+      for (std::size_t q = 0; q < n; ++q) {
+        if (bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] != tag) continue;
+        sum_stiff += beta_stiff_[q];
+        if (auto_k_[q] > 0.0) {
+          s += ring_part(q);
+          sum_trace += auto_law_[q] * auto_k_[q];
+        }
+      }
+      Matrix free = Matrix::Zero();
+      for (int axis = 0; axis < dim; ++axis)
+        free(axis, axis) = motion->free[static_cast<std::size_t>(axis)] ? 1.0 : 0.0;
+      const double mass = set_mass(group);
+      if (mass > 0.0 && sum_trace > 0.0) {
+        const double scale = dt / mass, top = largest(Matrix(free * s * free));
+        theta = DragAmplification{scale * sum_stiff, scale * top, scale * (sum_trace - top)}.tangent_weight();
+      }
+    }
+    if (motion->free_rotation) {
+      const Point c = rotation_centre(group);
+      const Spin axis = rotation_axis(group);
+      double sum_stiff = 0.0, ring = 0.0, across = 0.0;
+      for (std::size_t q = 0; q < n; ++q) {
+        if (bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] != tag) continue;
+        const Point lever = Dim<dim>::spin_cross(axis, Point(x_[q] - c));  // n x r
+        const double t2 = lever.squaredNorm(), s2 = auto_slip_[q].squaredNorm();
+        sum_stiff += beta_stiff_[q] * t2;
+        if (auto_k_[q] > 0.0 && s2 > 0.0) {
+          const double along = auto_slip_[q].dot(lever) * auto_slip_[q].dot(lever) / s2;
+          ring += auto_law_[q] * auto_k_[q] * along;
+          across += auto_law_[q] * auto_k_[q] * (t2 - along);
+        }
+      }
+      const double inertia = g.fixed_set_inertia(group);
+      if (inertia > 0.0 && ring > 0.0) {
+        const double scale = dt / inertia;
+        theta = std::max(theta, DragAmplification{scale * sum_stiff, scale * ring, scale * across}.tangent_weight());
+      }
+    }
+    auto_group_theta_[static_cast<std::size_t>(group)] = theta;
+  }
+  // The tangent with weight theta (drag_step's newton arithmetic with theta k for k) for the bodies' and sets'
+  // grains where theta > 0.
+  for (std::size_t q = 0; q < n; ++q) {
+    if (!(auto_k_[q] > 0.0)) continue;
+    const auto b = static_cast<std::size_t>(g.particles.body[q]);
+    const double theta =
+        bodies.fixed[b] ? auto_group_theta_[static_cast<std::size_t>(bodies.fixed[b] - 1)] : auto_body_theta_[b];
+    const double k = theta * auto_k_[q];
+    if (!(k > 0.0)) continue;
+    beta_[q] = auto_shell_[q] + auto_law_[q] * (1.0 + k) + beta_resolved_[q];
+    beta_stiff_[q] = auto_shell_[q] + auto_law_[q] * (1.0 + k) + auto_free_[q];
+    shell_explicit_[q] -= auto_law_[q] * k * auto_slip_[q];
+    ++report.n_newton_drag;
+  }
 }
 
 template <int dim>
@@ -1555,7 +1762,7 @@ CoupledReport CoupledStepper<dim>::step_staggered(double dt) {
   CoupledReport report;
   gather_grains();
   porosity_step(report);  // (a)
-  drag_step(report);      // (b)
+  drag_step(report, dt);  // (b)
   pressure_coupling_step(dt, 1.0);
   report.fluid = step_fluid(dt);  // (c)
   if (parameters_.compute_divergence) report.max_divergence = max_divergence();

@@ -253,7 +253,11 @@
 // bodies: for the fluid the same tangent in u); not to the shell law's part (its beta is Picard-lagged
 // in the shell's slip, its E already explicit), the penalisation (linear in the slip: k = 0) nor the
 // total-force blend (off). Refused with the predictor-corrector and explicit grain drag. A restart needs
-// nothing new (k from the state).
+// nothing new (k from the state). automatic (case key "auto"; docs/coupling.md "auto"): per free body and driven
+// set, the tangent with the weight theta of DragAmplification::tangent_weight (k replaced by theta k above), which
+// makes the linearised slip error's factor per step zero where Picard's, (1 - ring) / (1 + a), is negative, and
+// theta = 0 (Picard, bit for bit) where it is not; from the step's start state (nothing new in a checkpoint);
+// picard with the predictor-corrector and explicit grain drag (choose_drag_linearisation).
 //
 // Schemes (CoupledParameters::scheme; docs/coupling.md):
 // - staggered (default): (a)-(e) above; backward Euler in the drag, first order, L-stable.
@@ -268,6 +272,7 @@
 //   n_trapezoid_oscillating). Costs a second grain step per coupled step; the exchanged momentum is
 //   equal and opposite only to second order within a step. It starts from the fluid's state at t^n, so
 //   the initial pressure should be consistent (hydrostatic), or the first predictor misses buoyancy.
+#include <algorithm>
 #include <memory>
 #include <span>
 #include <string>
@@ -295,8 +300,36 @@ std::string_view coupling_scheme_name(CouplingScheme scheme);
 CouplingScheme coupling_scheme_from_name(std::string_view name, const std::string& where = "coupling scheme");
 
 // How the drag's dependence on the slip enters a step (file comment, "Drag linearisation"): picard
-// (default: beta at the step's start slip, frozen) or newton (its tangent along the slip).
-enum class DragLinearisation { picard, newton };
+// (default: beta at the step's start slip, frozen), newton (its tangent along the slip) or automatic (case
+// key "auto": per body or driven set, the tangent with DragAmplification::tangent_weight, 0 where Picard's
+// step does not ring).
+enum class DragLinearisation { picard, newton, automatic };
+
+// The factor by which one staggered step multiplies a body's slip error about its drag balance, linearised
+// (file comment, "Drag linearisation"; docs/coupling.md), for one mode of its motion: the grains q of the
+// body move at t_q per unit of the mode's velocity (a free body's translation along a unit e: t_q = e; a
+// rotating set's angle: t_q = n x r_q), M the mode's inertia (mass, moment of inertia), beta_q the grain's
+// implicit drag coefficient, p_q its law part (w - sigma) beta_law and k_q >= 0 its slip exponent, s_q its
+// unit slip, the fluid's velocity held:
+//   a      = dt sum_q beta_q |t_q|^2 / M                       (the implicit factor),
+//   ring   = dt sum_q p_q k_q (s_q . t_q)^2 / M                 (beta's change with the mode's slip),
+//   across = dt sum_q p_q k_q (|t_q|^2 - (s_q . t_q)^2) / M     (the tangent's over-implicit part across the slip).
+// With the tangent taken with weight theta (implicit beta (1 + theta k), explicit -beta theta k (u^n - v^n);
+// theta = 0 Picard, 1 Newton) the factor is (1 - ring + theta (ring + across)) / (1 + a + theta (ring + across)),
+// increasing in theta: Picard (1 - ring) / (1 + a), Newton (1 + across) / (1 + a + ring + across); a lone grain
+// along its slip (1 - k a) / (1 + a) and 1 / (1 + (1 + k) a). Picard's alternates in sign (rings) for ring > 1.
+// tangent_weight: the theta that makes the factor 0 there, (ring - 1) / (ring + across) (< 1), and 0 where
+// Picard's is not negative: drag_linearisation = automatic's weight, continuous in the state (a hard switch to
+// Newton where Picard rings left kicks at each switch: the light flap's alternation 0.45 %, Newton's 0.13 %).
+struct DragAmplification {
+  double a = 0.0, ring = 0.0, across = 0.0;
+  double factor(double theta) const {
+    return (1.0 - ring + theta * (ring + across)) / (1.0 + a + theta * (ring + across));
+  }
+  double picard() const { return factor(0.0); }
+  double newton() const { return factor(1.0); }
+  double tangent_weight() const { return ring > 1.0 ? std::min(1.0, (ring - 1.0) / (ring + across)) : 0.0; }
+};
 
 struct CoupledParameters {
   DragLaw drag = DragLaw::schiller_naumann;
@@ -341,7 +374,9 @@ struct CoupledParameters {
   double dense_smoothing_width = 1.0;  // Gaussian standard deviation of the smoothing kernel / d
   // Drag linearisation (file comment, "Drag linearisation"; docs/coupling.md): picard (beta(s^n) frozen) or
   // newton (beta (1 + k) implicit on both sides and -beta k s^n explicit, k = d ln beta / d ln s). Staggered
-  // scheme with implicit grain drag only.
+  // scheme with implicit grain drag only. automatic: the tangent with weight theta for the grains of the bodies and
+  // driven sets whose Picard step rings (DragAmplification::tangent_weight), picard elsewhere; with the
+  // predictor-corrector or explicit grain drag it is picard (no refusal: it can be a default).
   DragLinearisation drag_linearisation = DragLinearisation::picard;
 };
 
@@ -377,6 +412,8 @@ struct CoupledReport {
   // steps of the smoothing (0: none, the default model exactly).
   int n_dense_smoothed = 0;
   int smoothing_steps = 0;
+  // drag_linearisation = newton or automatic: grains whose law part took the tangent this step (theta k > 0).
+  int n_newton_drag = 0;
   // CPU time of the step (process CPU, all threads) [s]: the grains' sub-steps (both grain steps of the
   // predictor-corrector) and the stepper's own work (porosity, drag, forces: the step less the fluid's
   // step and the grains'); bench/coupling reports the split.
@@ -475,7 +512,22 @@ class CoupledStepper {
  private:
   void gather_grains();
   void porosity_step(CoupledReport& report);
-  void drag_step(CoupledReport& report);
+  // dt: the step's (drag_linearisation = automatic's choice; 0 in the predictor-corrector, where it is picard).
+  void drag_step(CoupledReport& report, double dt = 0.0);
+  // drag_linearisation = automatic (file comment, "Drag linearisation"): per free body and driven fixed set,
+  // the largest DragAmplification::tangent_weight theta of its modes, applied to its grains' beta_, beta_stiff_
+  // and shell_explicit_ from the auto_* parts drag_step kept (newton's arithmetic with theta k for k).
+  void choose_drag_linearisation(double dt, CoupledReport& report);
+  // Per grain: its k (0: not eligible), law part p = (w - sigma) beta_law, shell part sigma beta_shell, free
+  // part (1 - w) beta_free, slip u_g - v; per body and per fixed group, the tangent's weight theta.
+  // k is evaluated by choose_drag_linearisation (for the bodies its screen keeps) from the grain's eps and the
+  // law's beta per sphere (0: not eligible, the shell law alone or the total-force blend).
+  std::vector<double> auto_k_, auto_law_, auto_shell_, auto_free_, auto_eps_, auto_beta_sphere_;
+  std::vector<Point> auto_slip_;
+  std::vector<double> auto_body_theta_, auto_group_theta_, auto_group_factor_;
+  std::vector<Eigen::Matrix<double, dim, dim>> auto_ring_;  // per cluster: sum_q p_q k_q s_q s_q^T
+  std::vector<double> auto_body_stiff_, auto_body_trace_;   // per body: sum beta_stiff, sum p k
+  std::vector<int> auto_body_count_;                        // per body: its grains with k > 0
   void force_step(double dt, CoupledReport& report);
   // Nodal kappa of the implicit pressure coupling from beta_ (drag implicit with weight theta) and
   // hands it to the fluid (an empty field when parameters_.implicit_pressure is off).

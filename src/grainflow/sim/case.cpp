@@ -334,14 +334,18 @@ void CouplingCase::describe(config::Visitor& v) {
                   "Gaussian of width d (exact in volume and momentum); without it the law hands such grains to "
                   "the penalisation from d = h, which cuts a dense bed's drag to 0.36 at d/h 1.7-2.6; no effect for "
                   "h >= 3 d; verified in 3D only (docs/coupling.md, \"Dense grains at the semi-resolved scale\")"});
-  v.choice("drag_linearisation", drag_linearisation, {"picard", "newton"},
+  v.choice("drag_linearisation", drag_linearisation, {"picard", "newton", "auto"},
            {.doc = "how the drag law's dependence on the slip speed s (fluid against grain) enters a step: picard "
                    "takes beta(s) at the step's start and holds it (light grains or sets at their drag balance, beta "
                    "dt / m >> 1, can "
                    "then ring from step to step); newton takes its tangent along the slip, beta (1 + k) implicit "
                    "and -beta k s explicit on both sides, k = d ln beta / d ln s (the same steady states, the "
-                   "momentum exchange as exact); staggered scheme with implicit grain drag only (docs/coupling.md, "
-                   "\"The drag's slip dependence: Picard or Newton\")"});
+                   "momentum exchange as exact); staggered scheme with implicit grain drag only; auto is picard for "
+                   "each free body or free set whose Picard step does not ring and takes the tangent with the weight "
+                   "theta = (k a - 1) / (k a) (a lone grain; a = beta dt / m) that makes its slip error's factor per "
+                   "step zero where Picard's, (1 - k a) / (1 + a), is negative; auto is picard with the "
+                   "predictor-corrector or explicit grain drag (docs/coupling.md, \"The drag's slip dependence: "
+                   "Picard or Newton\")"});
   v.choice("scheme", scheme, {"staggered", "predictor_corrector"},
            {.doc = "time coupling of grains and fluid: staggered (the grains step once in the fluid force of the "
                    "new fluid state) or predictor_corrector (MigFlow's: a predicted grain step, the fluid, then "

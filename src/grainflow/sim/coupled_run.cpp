@@ -40,8 +40,9 @@ coupling::CoupledParameters coupled_parameters(const CouplingCase& c) {
   p.resolved_penalty = c.resolved_penalty;
   p.shell_sampled_drag = c.shell_sampled_drag;
   p.dense_bed_smoothing = c.dense_bed_smoothing;
-  p.drag_linearisation =
-      c.drag_linearisation == "newton" ? coupling::DragLinearisation::newton : coupling::DragLinearisation::picard;
+  p.drag_linearisation = c.drag_linearisation == "newton" ? coupling::DragLinearisation::newton
+                         : c.drag_linearisation == "auto" ? coupling::DragLinearisation::automatic
+                                                          : coupling::DragLinearisation::picard;
   p.scheme = c.scheme == "predictor_corrector" ? coupling::CouplingScheme::predictor_corrector
                                                : coupling::CouplingScheme::staggered;
   return p;
