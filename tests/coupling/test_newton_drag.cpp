@@ -427,17 +427,21 @@ TEST(AutoDrag, IsPicardWithThePredictorCorrectorAndExplicitDrag) {
 
 // drag_linearisation = automatic evaluates k only for the bodies and sets whose implicit factor a exceeds
 // 1 / 2 (choose_drag_linearisation's screen: Picard's ring = dt sum p k (s . t)^2 / M <= k_max a cannot exceed 1
-// there while every k is below 2). Every law's k = slip_exponent over eps in [0.3, 1] (step 0.05) and Re from 1e-3 to
+// there while every k is below 2). Every law's k = slip_exponent over eps in [0.01, 1] (0.01, 0.02, 0.05, then step
+// 0.05: down to 1 - max_solid_fraction = 0.1 by default and 0.01 for max_solid_fraction = 0.99) and Re from 1e-3 to
 // 1e5 (40 points a decade, d = 1 mm in water, each also at w (1 +- 3e-5): Schiller-Naumann's switch at Re = 1000 is
-// straddled): finite and below 2. Measured: the largest 1.000 (Schiller-Naumann, Ergun, Wen-Yu, Gidaspow: their
-// quadratic limits), 0.976-0.977 (Di Felice, Beetstra, Rong).
+// straddled): finite and below 2. Measured: for eps >= 0.3 the largest 1.000 (Schiller-Naumann, Ergun, Wen-Yu,
+// Gidaspow: their quadratic limits), 0.976-0.977 (Di Felice, Beetstra, Rong); below, Di Felice's exponent chi(Re)
+// rising with Re at Re > 10^1.5 adds -ln(eps) d chi / d ln Re: 1.03 at eps 0.2, 1.13 at eps 0.1 (Re ~ 7e3), 1.51 at
+// eps 0.01; Beetstra 1.32 at eps 0.01 (review RH3, session 23; below eps 0.01, not reached for max_solid_fraction <=
+// 0.99, Beetstra's k reaches 2.35 at eps 0.001 and the screen's bound would not hold).
 TEST(AutoDrag, SlipExponentStaysWellBelowTheScreensBound) {
   const double d = 1e-3, rho = 1000.0, mu = 1e-3;
   double largest = 0.0;
   for (const DragLaw law : all_drag_laws) {
     double law_largest = 0.0;
-    for (int i = 0; i <= 14; ++i) {
-      const double eps = 0.3 + 0.05 * i;
+    for (int i = -3; i <= 18; ++i) {
+      const double eps = i == -3 ? 0.01 : i == -2 ? 0.02 : i == -1 ? 0.05 : 0.1 + 0.05 * i;
       for (int j = 0; j <= 320; ++j) {
         const double re = std::pow(10.0, -3.0 + j / 40.0), w = re * mu / (rho * d);
         for (const double f : {1.0, 1.0 + 3e-5, 1.0 - 3e-5}) {

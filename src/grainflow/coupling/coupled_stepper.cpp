@@ -857,8 +857,9 @@ void CoupledStepper<dim>::choose_drag_linearisation(double dt, CoupledReport& re
   // its mass) and its rotation about its axis (t_q = n x r_q, M its moment of inertia), the larger weight of the
   // two (the factor grows with theta: neither mode then rings). Prescribed bodies (no motion of their own):
   // picard. Screen: ring <= k_max a with k_max the largest k of the grains, so a mode with a <= 1 / auto_k_bound
-  // cannot ring for k below auto_k_bound = 2 (every law's k is at most 1.000 over eps in [0.3, 1], Re in [1e-3,
-  // 1e5]: AutoDrag.SlipExponentStaysWellBelowTheScreensBound): k is evaluated only for the grains of the other
+  // cannot ring for k below auto_k_bound = 2 (every law's k is at most 1.000 over eps in [0.3, 1] and below 1.52
+  // over eps in [0.01, 1], i.e. max_solid_fraction <= 0.99, Re in [1e-3, 1e5]: AutoDrag.SlipExponentStaysWell-
+  // BelowTheScreensBound; Beetstra's reaches 2.35 at eps 0.001): k is evaluated only for the grains of the other
   // bodies and sets (heavy grains at ordinary steps, a ~ 0.01-0.1, cost the sums alone).
   constexpr double auto_k_bound = 2.0;
   const auto& g = *grains_;
