@@ -19,6 +19,7 @@
 #include "closed_cell.hpp"
 #include "grainflow/core/error.hpp"
 #include "grainflow/coupling/coupled_stepper.hpp"
+#include "grainflow/coupling/drag_screen.hpp"
 #include "grainflow/mesh/mesh.hpp"
 
 using namespace grainflow;
@@ -455,4 +456,44 @@ TEST(AutoDrag, SlipExponentStaysWellBelowTheScreensBound) {
     largest = std::max(largest, law_largest);
   }
   EXPECT_LT(largest, 2.0);
+}
+
+// The screen's Reynolds table (drag_screen.hpp, half_slip_exponent_reynolds; review RH3): at and below Re_half (the
+// law's own Reynolds number) every law's k = slip_exponent is at most 1/2, over eps in [0.01, 1] (step 0.0025, and
+// just below Gidaspow's switch at 0.8, where its Ergun branch's bound 85.7 (1 - eps) is lowest) and Re from 1e-3 to
+// Re_half (200 points a decade and Re_half itself), so that a free body with a <= 2 there cannot ring (ring <= a k).
+// Ergun has no entry (k -> 1 as eps -> 1 at any Re: k > 1/2 at Re 1, eps 0.999 asserted). Fails with any
+// entry raised to the first Re where k > 1/2 (drag_screen.hpp: Schiller-Naumann 66.4, Di Felice 35.3, ...).
+TEST(AutoDrag, SlipExponentIsAtMostAHalfBelowTheScreensReynoldsNumber) {
+  const double d = 1e-3, rho = 1000.0, mu = 1e-3;
+  for (const DragLaw law : all_drag_laws) {
+    const double re_half = half_slip_exponent_reynolds(law);
+    double largest = 0.0;
+    visit_drag_law(law, [&](auto l) {
+      using Law = decltype(l);
+      if (re_half == 0.0) {
+        // Ergun: k = 1.75 Re / (1.75 Re + 150 (1 - eps)) exceeds 1/2 for Re > 85.7 (1 - eps): at Re 1, eps 0.999 0.92.
+        const double w = 1.0 / Law::reynolds(d, 0.999, 1.0, rho, mu);
+        EXPECT_GT(slip_exponent<Law>(d, 0.999, w, rho, mu), 0.5) << drag_law_name(law);
+        return;
+      }
+      std::vector<double> eps_values;
+      for (int i = 0; i <= 396; ++i) eps_values.push_back(0.01 + 0.0025 * i);
+      eps_values.push_back(0.7999);
+      for (const double eps : eps_values) {
+        const double per_slip = Law::reynolds(d, eps, 1.0, rho, mu);  // Re is linear in the slip
+        const int points = static_cast<int>(200.0 * std::log10(re_half / 1e-3));
+        for (int j = 0; j <= points + 1; ++j) {
+          const double re = j > points ? re_half : 1e-3 * std::pow(10.0, j / 200.0);
+          const double w = re / per_slip;
+          ASSERT_LE(Law::reynolds(d, eps, w, rho, mu), re_half * (1.0 + 1e-12));
+          const double k = slip_exponent<Law>(d, eps, w, rho, mu);
+          largest = std::max(largest, k);
+          EXPECT_LE(k, 0.5) << drag_law_name(law) << " eps " << eps << " Re " << re;
+        }
+      }
+    });
+    std::printf("[screen] %s: Re_half %g, largest k below it %.3f\n", std::string(drag_law_name(law)).c_str(), re_half,
+                largest);
+  }
 }

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "grainflow/core/error.hpp"
+#include "grainflow/coupling/drag_screen.hpp"
 #include "grainflow/coupling/scatter.hpp"
 
 namespace grainflow::coupling {
@@ -927,8 +928,14 @@ void CoupledStepper<dim>::choose_drag_linearisation(double dt, CoupledReport& re
   // k for the grains of the bodies and sets the screen keeps (drag_step's arguments: bit for bit newton's k).
   const double rho = fluid_->parameters().density, mu = fluid_->parameters().viscosity;
   bool any = false;
+  // The Reynolds screen (drag_screen.hpp): a free body with a <= 2 whose eligible grains are all at eps >= 0.01 and
+  // Re <= Re_half has every k <= 1/2, so ring <= a / 2 <= 1: no k for it (its particles are contiguous: checked once,
+  // at its first eligible grain).
+  const double re_half = half_slip_exponent_reynolds(parameters_.drag);
   visit_drag_law(parameters_.drag, [&](auto law) {
     using Law = decltype(law);
+    std::size_t screened_body = n_bodies;  // the body the last check was for, and its verdict
+    bool slow = false;
     for (std::size_t q = 0; q < n; ++q) {
       if (!(auto_beta_sphere_[q] > 0.0)) continue;  // not eligible (drag_step)
       const auto b = static_cast<std::size_t>(g.particles.body[q]);
@@ -938,6 +945,19 @@ void CoupledStepper<dim>::choose_drag_linearisation(double dt, CoupledReport& re
       else
         a = set_factor[static_cast<std::size_t>(bodies.fixed[b] - 1)];
       if (!(a * auto_k_bound > 1.0)) continue;
+      if (!bodies.fixed[b] && a <= 2.0 && re_half > 0.0) {
+        if (screened_body != b) {
+          screened_body = b;
+          slow = true;
+          const auto first = static_cast<std::size_t>(bodies.first_particle[b]);
+          const auto end = first + static_cast<std::size_t>(bodies.n_particles[b]);
+          for (std::size_t p = first; p < end && slow; ++p)
+            if (auto_beta_sphere_[p] > 0.0)
+              slow = auto_eps_[p] >= auto_screen_min_eps &&
+                     Law::reynolds(2.0 * radius_[p], auto_eps_[p], auto_slip_[p].norm(), rho, mu) <= re_half;
+        }
+        if (slow) continue;
+      }
       auto_k_[q] = std::max(
           0.0, slip_exponent<Law>(2.0 * radius_[q], auto_eps_[q], auto_slip_[q].norm(), rho, mu, auto_beta_sphere_[q]));
       any = any || auto_k_[q] > 0.0;
