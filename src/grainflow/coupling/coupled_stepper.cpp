@@ -919,7 +919,7 @@ void CoupledStepper<dim>::choose_drag_linearisation(double dt, CoupledReport& re
       double sum = 0.0;
       for (std::size_t q = 0; q < n; ++q)
         if (bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] == tag)
-          sum += beta_stiff_[q] * Dim<dim>::spin_cross(axis, Point(x_[q] - c)).squaredNorm();
+          sum += beta_stiff_[q] * Dim<dim>::spin_cross(axis, g.fixed_set_offset(group, Point(x_[q] - c))).squaredNorm();
       const double inertia = g.fixed_set_inertia(group);
       if (inertia > 0.0) a = std::max(a, dt * sum / inertia);
     }
@@ -1018,7 +1018,7 @@ void CoupledStepper<dim>::choose_drag_linearisation(double dt, CoupledReport& re
       double sum_stiff = 0.0, ring = 0.0, across = 0.0;
       for (std::size_t q = 0; q < n; ++q) {
         if (bodies.fixed[static_cast<std::size_t>(g.particles.body[q])] != tag) continue;
-        const Point lever = Dim<dim>::spin_cross(axis, Point(x_[q] - c));  // n x r
+        const Point lever = Dim<dim>::spin_cross(axis, g.fixed_set_offset(group, Point(x_[q] - c)));  // n x r
         const double t2 = lever.squaredNorm(), s2 = auto_slip_[q].squaredNorm();
         sum_stiff += beta_stiff_[q] * t2;
         if (auto_k_[q] > 0.0 && s2 > 0.0) {
