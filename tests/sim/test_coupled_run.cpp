@@ -714,14 +714,14 @@ tag = "vane"
               ma.column("angle_vane").back(), w.back(), t.back());
 }
 
-// coupling.drag_linearisation = "newton" (coupled_stepper.hpp, "Drag linearisation"): k is recomputed from the
-// state every step, so the checkpoint holds nothing new and a run cut at 0.04 s restarts bit for bit (the rain of
-// beads, and a light hinged vane of 14 beads at rho_s = 50 kg/m^3, whose set takes the tangent too); the key does
-// act (the straight run's kinetic energy differs from Picard's).
-TEST(CoupledRun, NewtonDragLinearisationRestartsExactly) {
-  expect_exact_restart({"coupling.drag_linearisation=newton"}, "newton");
-  const std::string text = std::string(rain_2d) + R"(drag_linearisation = "newton"
-[[materials]]
+namespace {
+
+// drag_linearisation = `name` (newton or auto, coupled_stepper.hpp "Drag linearisation"): the rain of beads and a
+// light hinged vane (its set's Picard step rings) cut at 0.04 s restart bit for bit; the vane's `differs` column is
+// not picard's (the linearisation acts on it).
+void expect_light_vane_restarts_exactly(const std::string& name, const std::string& differs) {
+  expect_exact_restart({"coupling.drag_linearisation=" + name}, name);
+  const std::string text = std::string(rain_2d) + "drag_linearisation = \"" + name + "\"\n" + R"([[materials]]
 name = "light"
 density = 50.0
 [[grains]]
@@ -735,54 +735,36 @@ free_rotation = true
 pivot = [0.0035, 0.0125]
 tag = "vane"
 )";
-  const auto [ma, mb] = straight_and_restarted_to_008(write_case("newton-vane", text), "newton-vane");
+  const auto [ma, mb] = straight_and_restarted_to_008(write_case(name + "-vane", text), name + "-vane");
   ASSERT_EQ(ma.rows.size(), 41u);
   for (const std::string c : {"angle_vane", "angular_velocity_vane", "fluid_torque_vane_z", "kinetic_energy"}) {
     EXPECT_EQ(ma.column(c), mb.column(c)) << c;
   }
   EXPECT_NE(ma.column("angle_vane").back(), 0.0);  // the vane turns
-  const std::string picard = scratch("newton-vane-picard");
+  const std::string picard = scratch(name + "-vane-picard");
   sim::run_case(
-      sim::load_case(write_case("newton-vane-picard", text), {"time.end=0.08", "coupling.drag_linearisation=picard"}),
+      sim::load_case(write_case(name + "-vane-picard", text), {"time.end=0.08", "coupling.drag_linearisation=picard"}),
       quiet(picard));
-  EXPECT_NE(io::read_monitor_csv(picard + "/monitors.csv").column("kinetic_energy"), ma.column("kinetic_energy"));
-  std::printf("[coupled newton] vane angle at 0.08 s %.6e rad (picard %.6e)\n", ma.column("angle_vane").back(),
+  EXPECT_NE(io::read_monitor_csv(picard + "/monitors.csv").column(differs), ma.column(differs));
+  std::printf("[coupled %s] vane angle at 0.08 s %.6e rad (picard %.6e)\n", name.c_str(),
+              ma.column("angle_vane").back(),
               io::read_monitor_csv(picard + "/monitors.csv").column("angle_vane").back());
 }
 
-// coupling.drag_linearisation = "auto" (coupled_stepper.hpp, "Drag linearisation"): the choice per body and set is
-// made from the step's start state (k, beta, the masses, dt), so the checkpoint holds nothing new and a run cut at
-// 0.04 s restarts bit for bit: the rain of beads, and the light hinged vane of the test above, whose set's Picard
-// step rings and takes Newton (its path differs from picard's, asserted, so the choice does act).
+}  // namespace
+
+// coupling.drag_linearisation = "newton" (coupled_stepper.hpp, "Drag linearisation"): k is recomputed from the
+// state every step, so the checkpoint holds nothing new and a run cut at 0.04 s restarts bit for bit (the rain of
+// beads, and a light hinged vane of 14 beads at rho_s = 50 kg/m^3, whose set takes the tangent too); the key does
+// act (the straight run's kinetic energy differs from Picard's).
+TEST(CoupledRun, NewtonDragLinearisationRestartsExactly) {
+  expect_light_vane_restarts_exactly("newton", "kinetic_energy");
+}
+
+// auto: the choice per body and set is made from the step's start state (k, beta, the masses, dt), so the checkpoint
+// holds nothing new; the vane takes the tangent, so its path differs from picard's.
 TEST(CoupledRun, AutomaticDragLinearisationRestartsExactly) {
-  expect_exact_restart({"coupling.drag_linearisation=auto"}, "auto");
-  const std::string text = std::string(rain_2d) + R"(drag_linearisation = "auto"
-[[materials]]
-name = "light"
-density = 50.0
-[[grains]]
-generator = "lattice"
-min = [0.004, 0.012]
-max = [0.018, 0.0131]
-radius = 5e-4
-material = "light"
-fixed = true
-free_rotation = true
-pivot = [0.0035, 0.0125]
-tag = "vane"
-)";
-  const auto [ma, mb] = straight_and_restarted_to_008(write_case("auto-vane", text), "auto-vane");
-  ASSERT_EQ(ma.rows.size(), 41u);
-  for (const std::string c : {"angle_vane", "angular_velocity_vane", "fluid_torque_vane_z", "kinetic_energy"}) {
-    EXPECT_EQ(ma.column(c), mb.column(c)) << c;
-  }
-  const std::string picard = scratch("auto-vane-picard");
-  sim::run_case(
-      sim::load_case(write_case("auto-vane-picard", text), {"time.end=0.08", "coupling.drag_linearisation=picard"}),
-      quiet(picard));
-  EXPECT_NE(io::read_monitor_csv(picard + "/monitors.csv").column("angle_vane"), ma.column("angle_vane"));
-  std::printf("[coupled auto] vane angle at 0.08 s %.6e rad (picard %.6e)\n", ma.column("angle_vane").back(),
-              io::read_monitor_csv(picard + "/monitors.csv").column("angle_vane").back());
+  expect_light_vane_restarts_exactly("auto", "angle_vane");
 }
 
 // A fixed set's tag that is also a fluid boundary's name would give two fluid_force_<name>_* columns of
