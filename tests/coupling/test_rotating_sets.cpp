@@ -601,6 +601,9 @@ TEST(RotatingSetInAFluid, LightHingedFlapRisesWithoutZigZag) {
     CoupledParameters cp;
     cp.drag = DragLaw::di_felice;
     cp.implicit_pressure = kappa;
+    // the pressure coupling's kappa alone: with the default auto drag linearisation the drag's tangent damps this
+    // light flap's zig-zag without kappa too (worst 8.9e-3), so the drag is held at Picard's lag here
+    cp.drag_linearisation = DragLinearisation::picard;
     CoupledStepper<2> stepper(flap.grains, flap.fluid, flap.m, cp);
     std::vector<double> w;
     for (int s = 0; s < 60; ++s) {

@@ -235,7 +235,7 @@
 // needs the fluid solve to contain the grains' response to u^{n+1} (a rank-one block per free grain; for
 // grains held by contacts, the contact solve): not written, hence off by default.
 //
-// Drag linearisation (CoupledParameters::drag_linearisation, default picard; docs/coupling.md "The drag's
+// Drag linearisation (CoupledParameters::drag_linearisation, default automatic; docs/coupling.md "The drag's
 // slip dependence: Picard or Newton"). Picard: beta = beta(s^n), s = |u - v| at the step's start, frozen.
 // A light body at its drag balance (b = beta dt / m >> 1) then maps its slip to about the balance of
 // beta(s^n), a fixed-point map of gain -k b / (1 + b), k = d ln beta / d ln s (slip_exponent, drag.hpp):
@@ -378,7 +378,7 @@ struct CoupledParameters {
   // scheme with implicit grain drag only. automatic: the tangent with weight theta for the grains of the bodies and
   // driven sets whose Picard step rings (DragAmplification::tangent_weight), picard elsewhere; with the
   // predictor-corrector or explicit grain drag it is picard (no refusal: it can be a default).
-  DragLinearisation drag_linearisation = DragLinearisation::picard;
+  DragLinearisation drag_linearisation = DragLinearisation::automatic;
 };
 
 struct CoupledReport {

@@ -132,7 +132,7 @@ struct CouplingCase {
   double resolved_penalty = 1000.0;  // penalisation of grains wider than their elements, x mu / h^2 [-]
   bool shell_sampled_drag = true;    // dilute 3D grains at d/h 1/3-4: the Stokes law sampled on a shell (2D: off)
   bool dense_bed_smoothing = false;  // dense grains at h < 3 d: the law on smoothed fields up to d = 6 h
-  std::string drag_linearisation = "picard";  // picard | newton | auto: the drag's slip dependence in a step
+  std::string drag_linearisation = "auto";  // picard | newton | auto: the drag's slip dependence in a step
   void describe(config::Visitor& v);
 };
 
