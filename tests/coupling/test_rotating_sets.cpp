@@ -648,6 +648,7 @@ TEST(RotatingSetInAFluid, LightHingedFlapsWobbleIsPcmsKinkAtElementFaces) {
     CoupledParameters cp;
     cp.drag = DragLaw::di_felice;
     cp.porosity = ocm ? PorosityMethod::overlap : PorosityMethod::centroid;
+    cp.drag_linearisation = DragLinearisation::picard;  // the figures above are Picard's (the default until session 23)
     CoupledStepper<2> stepper(flap.grains, flap.fluid, flap.m, cp);
     std::vector<double> w;
     double highest = 0.0;  // the flap's highest point over the run

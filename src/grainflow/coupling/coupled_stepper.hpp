@@ -377,7 +377,7 @@ struct CoupledParameters {
   // newton (beta (1 + k) implicit on both sides and -beta k s^n explicit, k = d ln beta / d ln s). Staggered
   // scheme with implicit grain drag only. automatic: the tangent with weight theta for the grains of the bodies and
   // driven sets whose Picard step rings (DragAmplification::tangent_weight), picard elsewhere; with the
-  // predictor-corrector or explicit grain drag it is picard (no refusal: it can be a default).
+  // predictor-corrector or explicit grain drag it is picard (no refusal: it is the default, session 23).
   DragLinearisation drag_linearisation = DragLinearisation::automatic;
 };
 
