@@ -24,6 +24,7 @@
 #include "grainflow/core/error.hpp"
 #include "grainflow/coupling/coupled_stepper.hpp"
 #include "grainflow/mesh/mesh.hpp"
+#include "node_masses.hpp"
 
 using namespace grainflow;
 using namespace grainflow::coupling;
@@ -286,21 +287,6 @@ TEST(FreeSetInAPeriodicFluid, SetAcrossThePeriodicFaceMovesAsTheSameSetAwayFromI
     }
 }
 
-namespace {
-// The fluid's node masses int rho eps_h N_i (the row sums of its mass matrix, exact P1 products; each copy of a
-// periodic node its own, as CoupledStepper::give_backward_euler_impulse weighs its kick), as test_wheel_momentum.cpp.
-std::vector<double> node_masses(const mesh::Mesh<2>& m, const std::vector<double>& eps) {
-  std::vector<double> mass(std::size_t(m.n_nodes()), 0.0);
-  for (int e = 0; e < m.n_simplices(); ++e) {
-    const auto& s = m.simplices()[std::size_t(e)];
-    double sum = 0.0;
-    for (int i : s) sum += eps[std::size_t(i)];
-    for (int i : s) mass[std::size_t(i)] += rho_f * m.measure(e) * (sum + eps[std::size_t(i)]) / 12.0;
-  }
-  return mass;
-}
-}  // namespace
-
 // (ii) Exact momentum across the face. The straddling wheel (free x, y and free_rotation) and the straddling
 // rotor (free rotation alone) with exact_momentum (staggered), L and T as in (i), dt = 10 ms, 15 steps, each step
 // also taken without the option from the same state, as
@@ -310,11 +296,11 @@ std::vector<double> node_masses(const mesh::Mesh<2>& m, const std::vector<double
 // c, sum_i (x_i - c) x m_i du_i with the node's arm through the images (the kick's nodes lie on both sides of the face,
 // as the set's grains), of what it took from its rotation, dt (T + T_F) - I dw, to 1e-9 of it (an algebraic identity;
 // PCM's P1 shares reproduce x, so the moment of a grain's kick is its lever arm's; the tolerance of the test away from
-// the faces). Not checked here: the balance over the next step, which loses the part kicked onto a periodic image node
-// (the next solve keeps its source's velocity: docs/coupling.md, "Exact per step"; a limitation of the transfer, not of
-// the set). Measured: the wheel 9.7e-12 (momentum), 3.5e-11 (moment); the rotor 2.6e-12 (moment). Breaking it: all the
-// coupling's arms taken directly: the moment 1.6 and 1.1 (fails); the kick's arm dw n x r_q alone: 21 and 10, the
-// run diverging (w 527 and 4578 rad/s); the report's torque arm alone: 0.99, 0.99 (fails).
+// the faces). The balance over whole steps at the face: WheelAcrossTheFaceBalancesMomentumOverEveryStep below (review
+// RH2: the next solve does carry the image nodes' kick; the per-node pressure gradient was what broke it). Measured:
+// the wheel 9.7e-12 (momentum), 3.5e-11 (moment); the rotor 2.6e-12 (moment). Breaking it: all the coupling's arms
+// taken directly: the moment 1.6 and 1.1 (fails); the kick's arm dw n x r_q alone: 21 and 10, the run diverging (w 527
+// and 4578 rad/s); the report's torque arm alone: 0.99, 0.99 (fails).
 TEST(FreeSetInAPeriodicFluid, KickOfASetAcrossTheFaceIsWhatItsImplicitDragTook) {
   const Vec<2> load = Vec<2>(0.5, -1.0) * 2.9e-3;
   const double torque = 1e-6, dt = 0.01;
@@ -349,7 +335,7 @@ TEST(FreeSetInAPeriodicFluid, KickOfASetAcrossTheFaceIsWhatItsImplicitDragTook) 
       ASSERT_EQ(report.n_outside_mesh, 0);
       const Vec<2> dv = (run.grains.fixed_set_velocity(0) - vc).cwiseProduct(free_mask);
       const double dw = run.grains.fixed_set_angular_velocity(0) - w0;
-      const auto masses = node_masses(run.m, run.fluid.porosity());
+      const auto masses = test::node_masses(run.m, run.fluid.porosity(), rho_f);
       Vec<2> kick = Vec<2>::Zero();
       double kick_moment = 0.0;
       for (int i = 0; i < run.m.n_nodes(); ++i) {
@@ -487,7 +473,7 @@ TEST(FreeSetInAPeriodicFluid, WheelAcrossTheFaceBalancesMomentumOverEveryStep) {
     for (std::size_t b = 0; b < run.grains.n_bodies(); ++b)
       (run.grains.bodies.x[b].x() < 0.5 * L ? left : right) = true;
     if (left && right) ++across;
-    const auto masses = node_masses(run.m, run.fluid.porosity());
+    const auto masses = test::node_masses(run.m, run.fluid.porosity(), rho_f);
     const std::vector<double>& u = run.fluid.velocity();
     Vec<2> fluid_change = Vec<2>::Zero();
     for (std::size_t k = 0; k < masses.size(); ++k) {
@@ -549,7 +535,7 @@ TEST(FreeSetInAPeriodicFluid, FreeGrainsAtTheFaceBalanceMomentumPerStep) {
       ASSERT_EQ(report.n_outside_mesh, 0);
       if (s == 0) factor = report.max_implicit_factor;
       for (std::size_t b = 0; b < grains.n_bodies(); ++b) after += grains.bodies.v[b] / grains.bodies.inverse_mass[b];
-      const auto masses = node_masses(run.m, run.fluid.porosity());
+      const auto masses = test::node_masses(run.m, run.fluid.porosity(), rho_f);
       const std::vector<double>& u = run.fluid.velocity();
       Vec<2> fluid_change = Vec<2>::Zero();
       for (std::size_t k = 0; k < masses.size(); ++k)

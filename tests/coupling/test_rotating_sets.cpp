@@ -15,6 +15,7 @@
 #include "grainflow/mesh/mesh.hpp"
 #include "grainflow/mesh/point_locator.hpp"
 #include "model_force.hpp"
+#include "node_masses.hpp"
 
 using namespace grainflow;
 using namespace grainflow::coupling;
@@ -802,22 +803,6 @@ TEST(RotatingSetInAFluid, AutomaticDragTakesNewtonForTheLightFlapOnly) {
   EXPECT_EQ(heavy.w, heavy_picard.w);
 }
 
-namespace {
-
-// The fluid's lumped node masses int rho eps_h N_i (its mass matrix's row sums, exact P1 products).
-std::vector<double> node_masses(const mesh::Mesh<2>& m, const std::vector<double>& eps) {
-  std::vector<double> mass(static_cast<std::size_t>(m.n_nodes()), 0.0);
-  for (int e = 0; e < m.n_simplices(); ++e) {
-    const auto& s = m.simplices()[std::size_t(e)];
-    double sum = 0.0;
-    for (int i : s) sum += eps[std::size_t(i)];
-    for (int i : s) mass[std::size_t(i)] += rho_f * m.measure(e) * (sum + eps[std::size_t(i)]) / 12.0;
-  }
-  return mass;
-}
-
-}  // namespace
-
 // (v) The angular momentum exchange (CoupledParameters::exact_momentum, staggered). The set received
 // I dw = dt (T + T_F) - b I dw (the held torque and its implicit part; (i) checks I (1 + b) dw = dt (T +
 // T_F)); the fluid received -dt T_F through the drag and pressure forces it assembled (the reaction of the
@@ -850,7 +835,7 @@ TEST(RotatingSetInAFluid, FluidReceivesExactlyTheReactionOfTheSetsTorque) {
       rotor.fluid.set_state(u0, p0);
       with.step(dt);
       const double dw = rotor.grains.fixed_set_angular_velocity(0) - w0;
-      const auto mass = node_masses(rotor.m, rotor.fluid.porosity());
+      const auto mass = test::node_masses(rotor.m, rotor.fluid.porosity(), rho_f);
       const auto& u = rotor.fluid.velocity();
       double moment = 0.0;
       for (int i = 0; i < rotor.m.n_nodes(); ++i) {

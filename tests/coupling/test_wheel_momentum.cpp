@@ -19,6 +19,7 @@
 #include "grainflow/mesh/mesh.hpp"
 #include "grainflow/mesh/point_locator.hpp"
 #include "model_force.hpp"
+#include "node_masses.hpp"
 
 using namespace grainflow;
 using namespace grainflow::coupling;
@@ -31,19 +32,6 @@ using Motion = grains::GrainSystem<2>::FixedMotion;
 
 double cross(const Vec<2>& a, const Vec<2>& b) { return a.x() * b.y() - a.y() * b.x(); }
 Vec<2> perp(const Vec<2>& a) { return Vec<2>(-a.y(), a.x()); }  // n x a, n = z
-
-// The fluid's node masses int rho eps_h N_i (the row sums of its mass matrix, exact P1 products), whose
-// weighted velocity change is its discrete momentum change (as in test_free_sets.cpp, test_rotating_sets.cpp).
-std::vector<double> node_masses(const mesh::Mesh<2>& m, const std::vector<double>& eps) {
-  std::vector<double> mass(std::size_t(m.n_nodes()), 0.0);
-  for (int e = 0; e < m.n_simplices(); ++e) {
-    const auto& s = m.simplices()[std::size_t(e)];
-    double sum = 0.0;
-    for (int i : s) sum += eps[std::size_t(i)];
-    for (int i : s) mass[std::size_t(i)] += rho_f * m.measure(e) * (sum + eps[std::size_t(i)]) / 12.0;
-  }
-  return mass;
-}
 
 // sum_i m_i (u_i - u_old_i) and its moment about c, sum_i (x_i - c) x m_i (u_i - u_old_i).
 struct Momentum {
@@ -158,7 +146,7 @@ TEST(WheelExactMomentum, FluidReceivesExactlyTheReactionOfTheWheelsDrag) {
       if (s == 0) a = report.max_implicit_factor;
       const Vec<2> dv = grains.fixed_set_velocity(0) - vc;
       const double dw = grains.fixed_set_angular_velocity(0) - w0;
-      const auto masses = node_masses(m, fluid.porosity());
+      const auto masses = test::node_masses(m, fluid.porosity(), rho_f);
       const Momentum fluid_change = momentum_change(m, masses, fluid.velocity(), u0, c);
       worst = std::max(
           worst, (fluid_change.linear + mass * dv - dt * load).cwiseProduct(free_mask).norm() / (dt * load.norm()));

@@ -518,7 +518,7 @@ class CoupledStepper {
   // drag_linearisation = automatic (file comment, "Drag linearisation"): per free body and driven fixed set,
   // the largest DragAmplification::tangent_weight theta of its modes, applied to its grains' beta_, beta_stiff_
   // and shell_explicit_ from the auto_* parts drag_step kept (newton's arithmetic with theta k for k).
-  void choose_drag_linearisation(double dt, CoupledReport& report);
+  void choose_drag_linearisation(double dt, CoupledReport& report);  // (drag_linearisation.cpp)
   // Per grain: its k (0: not eligible), law part p = (w - sigma) beta_law, shell part sigma beta_shell, free
   // part (1 - w) beta_free, slip u_g - v; per body and per fixed group, the tangent's weight theta.
   // k is evaluated by choose_drag_linearisation (for the bodies its screen keeps) from the grain's eps and the

@@ -1,5 +1,5 @@
 #pragma once
-// drag_linearisation = automatic's Reynolds screen (coupled_stepper.cpp, choose_drag_linearisation; docs/coupling.md
+// drag_linearisation = automatic's Reynolds screen (drag_linearisation.cpp, choose_drag_linearisation; docs/coupling.md
 // "auto"; review RH3, session 23): per drag law, a Reynolds number Re_half (the law's own, Law::reynolds) at or below
 // which its slip exponent k = d ln beta / d ln s (slip_exponent) is at most 1/2 for every eps in [0.01, 1]; 0 where no
 // such bound holds. A free body whose implicit factor a is at most 2 and whose grains are all at or below Re_half
