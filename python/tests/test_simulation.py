@@ -326,3 +326,70 @@ tag = "ball"
     assert angle == pytest.approx(0.5 * alpha * t * (t + h), rel=1e-12)
     assert angle > 4 * np.pi
     sim.close()
+
+
+# The water box of tests/cli/restart_refused_at_load.sh: a fixed bead 6 mm wide in a mesh of h = 4 mm (OCM takes it).
+BOX_GEO = """h = 0.004;
+Point(1) = {0, 0, 0, h}; Point(2) = {0.02, 0, 0, h}; Point(3) = {0.02, 0.04, 0, h}; Point(4) = {0, 0.04, 0, h};
+Line(1) = {1, 2}; Line(2) = {2, 3}; Line(3) = {3, 4}; Line(4) = {4, 1};
+Curve Loop(1) = {1, 2, 3, 4};
+Plane Surface(1) = {1};
+Physical Curve("bottom") = {1};
+Physical Curve("walls") = {2, 3, 4};
+Physical Surface("fluid") = {1};
+"""
+
+WIDE_BEAD = """dim = 2
+[time]
+dt = 2e-3
+end = 0.004
+[output]
+interval = 0.002
+checkpoint_interval = 0.004
+[[grains]]
+generator = "single"
+position = [0.012, 0.02]
+radius = 3e-3
+fixed = true
+[[boundaries]]
+name = "box"
+shape = "box"
+min = [0.0, 0.0]
+max = [0.02, 0.04]
+open_top = false
+[fluid]
+mesh = "box.geo"
+density = 1000.0
+viscosity = 1e-3
+[[fluid.boundaries]]
+name = "bottom"
+type = "wall"
+[[fluid.boundaries]]
+name = "walls"
+type = "wall"
+[coupling]
+drag = "di_felice"
+porosity = "ocm"
+"""
+
+
+def test_restart_switching_to_pcm_with_wide_grains_is_refused_at_load_as_by_the_cli(tmp_path, cli):
+    # Simulation.restart with a --set to PCM (or the predictor-corrector) and grains wider than their elements at
+    # the checkpoint raises the CLI's refusal at load, and every file of the output folder is as before (the run
+    # made by the CLI: this process has no log file of that folder open). Before, Simulation.restart returned and
+    # only the first step refused.
+    (tmp_path / "box.geo").write_text(BOX_GEO)
+    (tmp_path / "case.toml").write_text(WIDE_BEAD)
+    out = tmp_path / "out"
+    subprocess.run([str(cli), "run", str(tmp_path / "case.toml"), "-o", str(out), "-q"], check=True, capture_output=True)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    for setting in ["coupling.porosity=pcm", "coupling.scheme=predictor_corrector"]:
+        with pytest.raises(grainflow.Error) as e:
+            grainflow.Simulation.restart(str(out), [setting, "time.end=0.01"], quiet=True)
+        assert "at t = 0.004 s (the restart's checkpoint, before step 3): " in str(e.value)
+        assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+        r = subprocess.run([str(cli), "restart", str(out), "-q", "--set", setting, "--set", "time.end=0.01"],
+                           capture_output=True, text=True)
+        assert r.returncode == 1
+        assert f"grainflow: error: {e.value}\n" in r.stderr
+        assert {p.name: p.read_bytes() for p in out.iterdir()} == before

@@ -38,5 +38,6 @@ add_test(NAME cli.bad_input.backflow_on_wall COMMAND ${EXPECT_FAILURE}
   "fluid.boundaries.0..backflow_stabilisation is only used with type = .open."
   ${GF} check ${PROJECT_SOURCE_DIR}/examples/avalanche-2d/case.toml --set fluid.boundaries[0].backflow_stabilisation=0.5)
 add_test(NAME cli.bad_input.restart_nothing COMMAND ${EXPECT_FAILURE} "no case.toml" ${GF} restart ${CMAKE_CURRENT_SOURCE_DIR})
+add_test(NAME cli.restart_refused_at_load COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/restart_refused_at_load.sh ${GF})
 add_test(NAME cli.demo_runs_the_coupled_showcase COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/demo.sh ${GF})
 add_test(NAME cli.killed_run_is_readable_and_restarts COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/killed_run.sh ${GF} ${PROJECT_SOURCE_DIR})

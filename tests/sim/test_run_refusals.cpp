@@ -11,11 +11,13 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <string>
 #include <vector>
 
 #include "case_text.hpp"
 #include "grainflow/core/error.hpp"
+#include "grainflow/core/log.hpp"
 #include "grainflow/grains/grain_system.hpp"
 #include "grainflow/io/monitors.hpp"
 #include "grainflow/io/vtk_read.hpp"
@@ -97,10 +99,13 @@ std::string restarted_divergence(const std::string& case_file, const std::string
                                  const std::string& remove = "") {
   sim::run_case(sim::load_case(case_file, {"time.end=" + end}), quiet(dir));
   if (!remove.empty()) std::filesystem::remove(remove);
+  const std::string case_before = test_support::slurp(dir + "/case.toml");
   try {
     sim::restart_run(dir, {"time.end=" + restart_end}, quiet(dir));
     ADD_FAILURE() << "the restarted run did not diverge";
   } catch (const DivergenceError& d) {
+    // diverged before its first checkpoint: case.toml is still the checkpoint's case (without the --set)
+    EXPECT_EQ(test_support::slurp(dir + "/case.toml"), case_before);
     std::string text = d.what();
     for (std::size_t at = text.find(dir); at != std::string::npos; at = text.find(dir, at + as_dir.size()))
       text.replace(at, dir.size(), as_dir);
@@ -321,21 +326,48 @@ TEST(RunRefusals, DivergedGrainInAFluidAfterARestartIsNamedAsInTheUninterruptedR
   EXPECT_EQ(tail, e.substr(e.find(row) + row.size()));
 }
 
-// A restart refused in its first step leaves case.toml the case of the last checkpoint, so that the hint's
-// `grainflow restart DIR` continues (review RH5, issue 2): the water box with a bead 6 mm wide in h = 4 mm
-// (OCM takes it) run with checkpoints every 4 ms and stopped at t = 4 ms, its last checkpoint; restarted with
-// --set coupling.porosity=pcm (PCM refuses grains wider than their elements), refused in step 3, the hint
-// saying that the restart continues with the checkpoint's case and that the --set was not saved. case.toml
-// is then byte for byte the one before the refused restart, and the plain restart runs to time.end = 10 ms, its
-// checkpoint and case.toml byte for byte those of the run straight to 10 ms. Without the change case.toml held the PCM
-// override (written before the first step) and the hint's restart was refused again.
-TEST(RunRefusals, RestartRefusedBeforeItsFirstCheckpointLeavesCaseTomlSoTheHintContinues) {
+namespace {
+// Every file of an output folder (log.txt too) by name, with its bytes.
+std::map<std::string, std::string> folder_files(const std::string& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& f : std::filesystem::directory_iterator(dir))
+    files[f.path().filename().string()] = test_support::slurp(f.path().string());
+  return files;
+}
+
+// The files of `before` (folder_files) missing from dir, changed or new there, by name ("" if none).
+std::string changed_files(const std::map<std::string, std::string>& before, const std::string& dir) {
+  const std::map<std::string, std::string> now = folder_files(dir);
+  std::string changed;
+  for (const auto& [name, bytes] : before)
+    if (!now.count(name) || now.at(name) != bytes) changed += name + " ";
+  for (const auto& f : now)
+    if (!before.count(f.first)) changed += f.first + " (new) ";
+  return changed;
+}
+}  // namespace
+
+// A restart that switches to PCM or the predictor-corrector with grains wider than their elements at the
+// checkpoint is refused at load, before anything is written or stepped (issue 2), with the refusal `grainflow
+// check` gives the case at t = 0 (CoupledStepper::check_resolved_grains at the checkpoint's positions, named
+// by sim::setup_refusal): the water box with a fixed bead 6 mm wide in h = 4 mm (OCM takes it) run with
+// checkpoints every 4 ms and stopped at t = 4 ms, its last checkpoint; restarted with --set coupling.porosity=pcm,
+// through restart_run (the CLI's `grainflow restart`) and Session::restart (Python's Simulation.restart), and with
+// --set coupling.scheme=predictor_corrector. Each refusal is check's text of that --set (the bead is where it was
+// at t = 0: the same count, d / h, d and h), at "t = 0.004 s (the restart's checkpoint, before step 3)" where
+// check says "t = 0 s (before step 1)", the where the output's case.toml, the hint check's with that nothing
+// was written and that the restart without the --set continues; every file of the folder (log.txt, case.toml,
+// monitors.csv, the .pvd, checkpoint.bin) is byte for byte as before. The plain restart (OCM all along: no
+// refusal) then runs to time.end = 10 ms, its checkpoint and case.toml byte for byte those of the run straight
+// to 10 ms. Without the change the restart was refused in step 3 ("in step 3 (t = 0.004 s to 0.006 s)"),
+// after log.txt had been written to.
+TEST(RunRefusals, RestartSwitchingToPcmOrThePredictorCorrectorWithWideGrainsIsRefusedAtLoadAsCheckRefusesIt) {
   const std::string folder = scratch("run-refusal-restart-pcm");
   std::filesystem::create_directories(folder);
   std::ofstream(folder + "/box.geo") << box_geo;
   std::ofstream(folder + "/case.toml") << std::string(water_box) +
                                               "[[grains]]\ngenerator = \"single\"\nposition = [0.012, 0.02]\n"
-                                              "radius = 3e-3\n";
+                                              "radius = 3e-3\nfixed = true\n";
   const std::string whole = scratch("run-refusal-restart-pcm-whole"), dir = scratch("run-refusal-restart-pcm-out");
   const std::vector<std::string> every_4ms = {"output.checkpoint_interval=0.004"};
   sim::run_case(sim::load_case(folder + "/case.toml", every_4ms), quiet(whole));
@@ -343,14 +375,34 @@ TEST(RunRefusals, RestartRefusedBeforeItsFirstCheckpointLeavesCaseTomlSoTheHintC
     sim::Session cut(sim::load_case(folder + "/case.toml", every_4ms), quiet(dir));
     cut.advance_to(0.004);  // the cadence's checkpoint of step 2; then stopped
   }
-  const std::string before = test_support::slurp(dir + "/case.toml");
-  const std::string e = error_of([&] { sim::restart_run(dir, {"coupling.porosity=pcm"}, quiet(dir)); });
-  expect_parts(e, {"in step 3 (t = 0.004 s to 0.006 s)", "coupling.porosity = \"ocm\"",
-                   "; the output written so far is in " + dir + "; `grainflow restart " + dir +
-                       "` continues from the last checkpoint" + unsaved_set_note(dir) + ")"});
-  EXPECT_EQ(test_support::slurp(dir + "/case.toml"), before);
+  log::close_file();  // as in a new process (the CLI's): dir/log.txt is no longer the open log
+  const std::map<std::string, std::string> before = folder_files(dir);
+  ASSERT_EQ(before.count("log.txt"), 1u);
+  ASSERT_EQ(before.count("checkpoint.bin"), 1u);
+  const std::string restarted_as = "at t = 0.004 s (the restart's checkpoint, before step 3): ";
+  const std::string not_written = "; the restart wrote nothing in " + dir + ": `grainflow restart " + dir +
+                                  "` without this --set continues with the case of its checkpoint (" + dir +
+                                  "/case.toml))";
+  for (const std::string set : {"coupling.porosity=pcm", "coupling.scheme=predictor_corrector"}) {
+    SCOPED_TRACE(set);
+    // check's refusal of the case with that --set, as the restart gives it
+    std::string expected = error_of([&] { sim::check_case(sim::load_case(folder + "/case.toml", {set})); });
+    const std::string at_start = "at t = 0 s (before step 1): ";
+    ASSERT_NE(expected.find(at_start), std::string::npos) << expected;
+    ASSERT_EQ(expected.substr(0, folder.size() + 11), folder + "/case.toml:") << expected;
+    expected.replace(expected.find(at_start), at_start.size(), restarted_as);
+    expected.replace(0, folder.size(), dir);
+    ASSERT_EQ(expected.back(), ')');
+    expected.replace(expected.size() - 1, 1, not_written);
+    expect_parts(expected, {"grains[1], grain 1 (body 1): ", "1 grain(s)", "d = 0.006 m in elements of h = "});
 
-  const sim::RunSummary s = sim::restart_run(dir, {}, quiet(dir));  // the hint's command
+    EXPECT_EQ(error_of([&] { sim::restart_run(dir, {set}, quiet(dir)); }), expected);
+    EXPECT_EQ(changed_files(before, dir), "");
+    EXPECT_EQ(error_of([&] { sim::Session::restart(dir, {set}, quiet(dir)); }), expected);
+    EXPECT_EQ(changed_files(before, dir), "");
+  }
+
+  const sim::RunSummary s = sim::restart_run(dir, {}, quiet(dir));  // OCM all along: not refused
   EXPECT_NEAR(s.t_end, 0.01, 1e-12);
   test_support::expect_same_bytes(whole + "/checkpoint.bin", dir + "/checkpoint.bin");
   test_support::expect_same_bytes(whole + "/case.toml", dir + "/case.toml");

@@ -460,8 +460,8 @@ Error run_refusal(const Case& c, const Names& names, const grains::GrainSystem<d
 
 template <int dim>
 Error setup_refusal(const Case& c, const Names& names, const grains::GrainSystem<dim>& system,
-                    const grains::GrainError& e, const std::string& when) {
-  const Error named = grain_refusal(c, names, system, e);
+                    const grains::GrainError& e, const std::string& when, GrainAt at) {
+  const Error named = grain_refusal(c, names, system, e, "", at);
   return Error(when + named.message(), named.where(), named.hint());
 }
 
@@ -719,9 +719,9 @@ template DivergenceError run_divergence<2>(const Case&, const Names&, const grai
 template DivergenceError run_divergence<3>(const Case&, const Names&, const grains::GrainSystem<3>&,
                                            const grains::GrainDivergenceError&, long, double, double);
 template Error setup_refusal<2>(const Case&, const Names&, const grains::GrainSystem<2>&, const grains::GrainError&,
-                                const std::string&);
+                                const std::string&, GrainAt);
 template Error setup_refusal<3>(const Case&, const Names&, const grains::GrainSystem<3>&, const grains::GrainError&,
-                                const std::string&);
+                                const std::string&, GrainAt);
 template Error run_refusal<2>(const Case&, const Names&, const grains::GrainSystem<2>&, const grains::GrainError&, long,
                               double, double);
 template Error run_refusal<3>(const Case&, const Names&, const grains::GrainSystem<3>&, const grains::GrainError&, long,

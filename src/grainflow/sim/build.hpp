@@ -47,10 +47,11 @@ Error run_refusal(const Case& c, const Names& names, const grains::GrainSystem<d
 // A grain refused by a case's set-up after build_system (a grains::GrainError: a coupled case's grains wider
 // than their elements with the centroid porosity or the predictor-corrector, found at t = 0 by the coupled
 // build, which `grainflow check` runs too), named as the initial refusals name it: the where of grain_name
-// (GrainAt::start), and `when` ("at t = 0 s (before step 1): ") before what happened.
+// (GrainAt::start; GrainAt::now for a restart's refusal at load, of the checkpoint's grains), and `when` ("at
+// t = 0 s (before step 1): ") before what happened.
 template <int dim>
 Error setup_refusal(const Case& c, const Names& names, const grains::GrainSystem<dim>& system,
-                    const grains::GrainError& e, const std::string& when);
+                    const grains::GrainError& e, const std::string& when, GrainAt at = GrainAt::start);
 // A grain step that diverged (grains::GrainDivergenceError: velocities NaN or infinite), as the case names it:
 // the first body found not finite by its first grain (grain_name), how many are, and the step and time;
 // without such a body (the solve's impulses alone) the step and time only.

@@ -48,6 +48,13 @@ coupling::CoupledParameters coupled_parameters(const CouplingCase& c) {
   return p;
 }
 
+// Whether the coupling takes grains wider than their elements: OCM with the staggered scheme
+// (CoupledStepper::check_resolved_grains refuses them otherwise).
+bool takes_resolved_grains(const Case& c) {
+  const coupling::CoupledParameters p = coupled_parameters(c.coupling);
+  return p.porosity == coupling::PorosityMethod::overlap && p.scheme != coupling::CouplingScheme::predictor_corrector;
+}
+
 template <int dim>
 double grain_volume(double r) {
   return dim == 2 ? std::numbers::pi * r * r : 4.0 / 3.0 * std::numbers::pi * r * r * r;
@@ -128,6 +135,39 @@ class CoupledRun final : public RunModel {
     last_fields_ = {dir + "/" + indexed("grains", output_index - 1, "vtp"),
                     dir + "/" + indexed("boundaries", output_index - 1, "vtp"),
                     dir + "/" + indexed("fluid", output_index - 1, "vtu")};
+  }
+  // Grains wider than their elements at the checkpoint's positions where the case restarted with takes PCM or
+  // the predictor-corrector (a --set switching to them, or a grain come into finer elements in the last step):
+  // refused now, before anything in dir is written, with the refusal of a fresh build at t = 0 (the same
+  // check_resolved_grains on the stencils of update_porosity, at the loaded positions), which the restart's first
+  // step would throw. The stepper is made again afterwards (the first step locates the grains without a hint, as
+  // before) and the fluid's porosity and solid flux are put back: a restart that passes runs bit for bit as it did
+  // without the check. Nothing to do with OCM and the staggered scheme.
+  void check_restart(const std::string& dir, long step) override {
+    if (takes_resolved_grains(case_)) return;
+    auto& fluid = fluid_->solver();
+    std::vector<double> porosity = fluid.porosity(), solid_flux = fluid.solid_flux();
+    try {
+      stepper_->update_porosity();  // (its own refusals, of periodic images, are step 1's too: named alike)
+      stepper_->check_resolved_grains();
+    } catch (const grains::GrainError& e) {
+      char when[128];
+      std::snprintf(when, sizeof when, "at t = %.6g s (the restart's checkpoint, before step %ld): ", system_.time,
+                    step + 1);
+      const Error refused = setup_refusal(case_, names(), system_, e, when, GrainAt::now);
+      // The checkpoint's case (dir/case.toml, as it was: nothing is written) takes the grains when it is OCM and
+      // staggered: then this restart's --set is what is refused, and the restart without it continues.
+      Case before;
+      config::parse_file(dir + "/case.toml", before);
+      std::string hint = refused.hint() + "; the restart wrote nothing in " + dir;
+      if (takes_resolved_grains(before))
+        hint += ": `grainflow restart " + dir + "` without this --set continues with the case of its checkpoint (" +
+                dir + "/case.toml)";
+      throw Error(refused.message(), refused.where(), hint);
+    }
+    fluid.set_porosity(std::move(porosity));
+    fluid.set_solid_flux(std::move(solid_flux));
+    make_stepper();
   }
 
   std::vector<std::string> monitor_columns() const override {

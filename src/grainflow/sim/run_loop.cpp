@@ -53,13 +53,15 @@ class Loop {
   }
 
   // Restart: the resolved case was parsed by the caller; load the checkpoint. Everything that can
-  // fail (the checkpoint, the motions, reading the monitors and the series) comes before the first
-  // write (log.txt, case.toml, monitors.csv, the .pvd), so a failed restart leaves the directory as it was.
+  // fail (the checkpoint, the motions, the model's refusals of the loaded state, reading the monitors and
+  // the series) comes before the first write (log.txt, case.toml, monitors.csv, the .pvd), so a failed
+  // restart leaves the directory as it was.
   void resume() {
     check_ranks();
     model_.prepare_restart();
     read_checkpoint();
     apply_restart_motions();
+    model_.check_restart(dir_, step_);
     std::optional<io::MonitorWriter::Reopening> monitors;
     if (writer_) {
       monitors.emplace(

@@ -68,6 +68,9 @@ class RunModel {
   // dir: the output directory (dir/checkpoint.bin is read); output_index: of the next field
   // output (the last one written is output_index - 1).
   virtual void load(std::istream& in, const std::string& dir, long output_index) = 0;
+  // Restart: refusals of the loaded state under the case restarted with (its --set), after load and before
+  // anything in dir is written; step: the checkpoint's step count (the restart's first step is step + 1).
+  virtual void check_restart(const std::string& /*dir*/, long /*step*/) {}
 
   // Monitors: the column names, and a row for the current state (wall: seconds of the last step).
   virtual std::vector<std::string> monitor_columns() const = 0;
