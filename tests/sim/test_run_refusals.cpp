@@ -408,6 +408,67 @@ TEST(RunRefusals, RestartSwitchingToPcmOrThePredictorCorrectorWithWideGrainsIsRe
   test_support::expect_same_bytes(whole + "/case.toml", dir + "/case.toml");
 }
 
+// A case PCM all along whose grain came into finer elements in the step that wrote the checkpoint (the rod of
+// GrainNames.GrainComingIntoFinerElementsIsRefusedInItsStep..., thrown down into a mesh graded from h = 8 mm to
+// 1.5 mm, with a checkpoint every step): the run is refused in its step n, and the plain restart from the
+// checkpoint of step n - 1 is refused at load with that refusal (the same grain, position, count and figures: step
+// n's criterion at the same positions), "at t = (n - 1) dt s (the restart's checkpoint, before step n)" for "in step
+// n (t = ... s to ... s)", every file of the folder as before, the hint naming the restart that continues: `grainflow
+// restart DIR --set coupling.porosity=ocm`, which then runs (review RH2, session 28). Without the change the restart
+// was refused in step n again, after log.txt had been written to.
+TEST(RunRefusals, RestartOfAPcmCaseWithAGrainComeIntoFinerElementsIsRefusedAtLoadNamingTheRestartThatContinues) {
+  const std::string folder = scratch("run-refusal-restart-finer"), dir = scratch("run-refusal-restart-finer-out");
+  std::filesystem::create_directories(folder);
+  std::ofstream(folder + "/graded.geo") << R"(Point(1) = {0, 0, 0, 0.0015}; Point(2) = {0.02, 0, 0, 0.0015};
+Point(3) = {0.02, 0.04, 0, 0.008}; Point(4) = {0, 0.04, 0, 0.008};
+Line(1) = {1, 2}; Line(2) = {2, 3}; Line(3) = {3, 4}; Line(4) = {4, 1};
+Curve Loop(1) = {1, 2, 3, 4};
+Plane Surface(1) = {1};
+Physical Curve("bottom") = {1};
+Physical Curve("walls") = {2, 3, 4};
+Physical Surface("fluid") = {1};
+)";
+  std::string text = std::string(water_box) +
+                     "[[materials]]\nname = \"steel\"\ndensity = 8000.0\n[[grains]]\ngenerator = \"single\"\n"
+                     "shape = \"rod\"\nrod_spheres = 2\nmaterial = \"steel\"\nposition = [0.01, 0.03]\n"
+                     "radius = 1.5e-3\nvelocity = [0.0, -2.0]\n";
+  text.replace(text.find("box.geo"), 7, "graded.geo");
+  text.replace(text.find("porosity = \"ocm\""), 16, "porosity = \"pcm\"");
+  std::ofstream(folder + "/case.toml") << text;
+  const std::vector<std::string> every_step = {"time.dt=1e-3", "time.end=0.02", "output.interval=1e-3",
+                                               "output.checkpoint_interval=1e-3"};
+  const std::string run =
+      error_of([&] { sim::run_case(sim::load_case(folder + "/case.toml", every_step), quiet(dir)); });
+  log::close_file();  // as in a new process (the CLI's): dir/log.txt is no longer the open log
+  const std::string in_step = ": in step ", hint = " (use coupling.porosity = \"ocm\"";
+  const auto at_step = run.find(in_step), at_colon = run.find("): ", at_step), at_hint = run.find(hint);
+  ASSERT_NE(at_step, std::string::npos) << run;
+  ASSERT_NE(at_colon, std::string::npos) << run;
+  ASSERT_NE(at_hint, std::string::npos) << run;
+  const long n = std::stol(run.substr(at_step + in_step.size()));
+  ASSERT_GT(n, 1) << run;  // (at t = 0 the rod is in the coarse elements: check accepts the case)
+  char when[128];
+  std::snprintf(when, sizeof when,
+                ": at t = %.6g s (the restart's checkpoint, before step %ld): ", double(n - 1) * 1e-3, n);
+  ASSERT_EQ(run.substr(0, folder.size()), folder) << run;
+  const std::string expected =
+      dir + run.substr(folder.size(), at_step - folder.size()) + when +
+      run.substr(at_colon + 3, at_hint - at_colon - 3) + hint +
+      " for grains wider than the mesh size (or a coarser mesh); the restart wrote nothing in " + dir +
+      ": `grainflow restart " + dir +
+      " --set coupling.porosity=ocm` continues (OCM with the staggered scheme takes grains "
+      "wider than their elements))";
+  const std::map<std::string, std::string> before = folder_files(dir);
+  ASSERT_EQ(before.count("checkpoint.bin"), 1u);
+  EXPECT_EQ(error_of([&] { sim::restart_run(dir, {}, quiet(dir)); }), expected);
+  EXPECT_EQ(changed_files(before, dir), "");
+  EXPECT_EQ(error_of([&] { sim::Session::restart(dir, {}, quiet(dir)); }), expected);
+  EXPECT_EQ(changed_files(before, dir), "");
+
+  const sim::RunSummary s = sim::restart_run(dir, {"coupling.porosity=ocm", "time.end=0.015"}, quiet(dir));
+  EXPECT_NEAR(s.t_end, 0.015, 1e-12);
+}
+
 // The same sled in a coupled run (the water box; beads 1 mm wide in h = 4 mm): the grains' divergence is
 // told from the fluid's and named likewise, the grains kept at t = 0 (the coupled step's), the output of t = 0
 // readable. Without the change it read "grains: the fluid solve diverged in step 1 ...: grain velocities

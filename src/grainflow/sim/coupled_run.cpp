@@ -156,13 +156,22 @@ class CoupledRun final : public RunModel {
                     step + 1);
       const Error refused = setup_refusal(case_, names(), system_, e, when, GrainAt::now);
       // The checkpoint's case (dir/case.toml, as it was: nothing is written) takes the grains when it is OCM and
-      // staggered: then this restart's --set is what is refused, and the restart without it continues.
+      // staggered: then this restart's --set is what is refused, and the restart without it continues. Else (a
+      // grain come into finer elements in the last step) the restart that switches to OCM and staggered does.
       Case before;
       config::parse_file(dir + "/case.toml", before);
       std::string hint = refused.hint() + "; the restart wrote nothing in " + dir;
-      if (takes_resolved_grains(before))
+      if (takes_resolved_grains(before)) {
         hint += ": `grainflow restart " + dir + "` without this --set continues with the case of its checkpoint (" +
                 dir + "/case.toml)";
+      } else {
+        const coupling::CoupledParameters p = coupled_parameters(case_.coupling);
+        std::string sets;
+        if (p.porosity != coupling::PorosityMethod::overlap) sets += " --set coupling.porosity=ocm";
+        if (p.scheme == coupling::CouplingScheme::predictor_corrector) sets += " --set coupling.scheme=staggered";
+        hint += ": `grainflow restart " + dir + sets +
+                "` continues (OCM with the staggered scheme takes grains wider than their elements)";
+      }
       throw Error(refused.message(), refused.where(), hint);
     }
     fluid.set_porosity(std::move(porosity));
