@@ -736,7 +736,8 @@ void bind_simulation(py::module_& m) {
           "Writes checkpoint.bin now (restart continues from here).")
       .def(
           "close", [](Session& s) { return summary_dict(calling_callables([&] { return s.close(); })); },
-          "Writes the final picture and returns the summary, as at the end of `grainflow run`.")
+          "Writes the final picture and returns the summary, as at the end of `grainflow run`, and closes the run's "
+          "log.txt (so does dropping the Simulation).")
       .def_property_readonly(
           "grains",
           [](py::object self) -> py::object {

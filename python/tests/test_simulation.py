@@ -393,3 +393,30 @@ def test_restart_switching_to_pcm_with_wide_grains_is_refused_at_load_as_by_the_
         assert r.returncode == 1
         assert f"grainflow: error: {e.value}\n" in r.stderr
         assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_a_simulation_closed_or_dropped_leaves_its_log_txt_to_no_later_refused_restart(tmp_path):
+    # A Simulation closes its log.txt when closed (run() ends with close()) or dropped, so that a restart of its
+    # folder refused at load in the same process leaves every file, log.txt included, as before: as the CLI's
+    # (a new process). Before, the log stayed open and the refused restart's set-up ("fluid mesh ...") was
+    # appended to log.txt.
+    (tmp_path / "box.geo").write_text(BOX_GEO)
+    (tmp_path / "case.toml").write_text(WIDE_BEAD)
+
+    def refused_restart_leaves_the_files(out):
+        before = {p.name: p.read_bytes() for p in out.iterdir()}
+        assert "log.txt" in before and "checkpoint.bin" in before
+        with pytest.raises(grainflow.Error, match="the restart's checkpoint, before step 3"):
+            grainflow.Simulation.restart(str(out), ["coupling.porosity=pcm"], quiet=True)
+        assert {p.name: p.read_bytes() for p in out.iterdir()} == before, out.name
+
+    ran = tmp_path / "ran"
+    sim = grainflow.Simulation(str(tmp_path / "case.toml"), str(ran), quiet=True)
+    sim.run()  # closed by run(); sim kept
+    refused_restart_leaves_the_files(ran)
+    assert sim.finished
+    dropped = tmp_path / "dropped"
+    other = grainflow.Simulation(str(tmp_path / "case.toml"), str(dropped), quiet=True)
+    other.advance_to(0.004)  # its checkpoint; not closed
+    del other
+    refused_restart_leaves_the_files(dropped)

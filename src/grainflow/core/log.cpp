@@ -9,6 +9,7 @@ namespace {
 std::mutex mutex;
 Level threshold = Level::info;
 std::ofstream file;
+std::uint64_t openings = 0;  // open_file calls so far: the number of the file open (if any)
 
 const char* label(Level level) {
   switch (level) {
@@ -26,15 +27,21 @@ void set_level(Level level) {
   threshold = level;
 }
 
-void open_file(const std::string& path) {
+std::uint64_t open_file(const std::string& path) {
   std::lock_guard lock(mutex);
   if (file.is_open()) file.close();
   file.open(path, std::ios::app);
+  return ++openings;
 }
 
 void close_file() {
   std::lock_guard lock(mutex);
   if (file.is_open()) file.close();
+}
+
+void close_file(std::uint64_t opening) {
+  std::lock_guard lock(mutex);
+  if (opening == openings && file.is_open()) file.close();
 }
 
 void write(Level level, const std::string& message) {

@@ -126,6 +126,12 @@ class Loop {
   void write_extra_checkpoint() {
     keeping_output([&] { write_checkpoint(); });
   }
+  // RunLoop's end: log.txt closed unless a later run has opened its own (run_loop's caller, the CLI, logs its
+  // report there after the loop and leaves the file to the process's end).
+  void close_log() {
+    if (log_opening_ != 0) log::close_file(log_opening_);
+    log_opening_ = 0;
+  }
 
   RunSummary summary(std::chrono::steady_clock::time_point start, long steps_done) {
     RunSummary s;
@@ -157,7 +163,7 @@ class Loop {
   void prepare_directory() {
     if (!writer_) return;
     make_directories(dir_);
-    log::open_file(dir_ + "/log.txt");
+    log_opening_ = log::open_file(dir_ + "/log.txt");
   }
 
   std::string kept_output_hint(const Error& e) const {
@@ -332,6 +338,7 @@ class Loop {
   std::vector<double> row_;
   long step_ = 0, output_index_ = 0;
   bool has_checkpoint_ = false;
+  std::uint64_t log_opening_ = 0;  // log::open_file's number for dir/log.txt (0: not opened)
   // Restart: the case restarted with, to write as case.toml (case_pending_: not written yet).
   std::string pending_case_text_;
   bool case_pending_ = false;
@@ -348,8 +355,13 @@ RunSummary run_loop(RunModel& model, const Case& c, const RunSettings& settings,
   return loop.run();
 }
 
+// A RunLoop (a Python Simulation) closes its log.txt when closed or destroyed, also when its constructor threw
+// after opening it: a later run or refused restart in the same process writes nothing there, as in the CLI's.
 struct RunLoop::Impl {
   Impl(RunModel& model, const Case& c, const RunSettings& settings) : loop(model, c, settings) {}
+  ~Impl() { loop.close_log(); }
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
   Loop loop;
   std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
   long steps_done = 0;
@@ -384,6 +396,10 @@ long RunLoop::run_to(long last) {
 
 void RunLoop::write_fields() { impl_->loop.write_extra_fields(); }
 void RunLoop::write_checkpoint() { impl_->loop.write_extra_checkpoint(); }
-RunSummary RunLoop::close() { return impl_->loop.summary(impl_->start, impl_->steps_done); }
+RunSummary RunLoop::close() {
+  RunSummary s = impl_->loop.summary(impl_->start, impl_->steps_done);
+  impl_->loop.close_log();
+  return s;
+}
 
 }  // namespace grainflow::sim

@@ -131,7 +131,9 @@ class RunLoop {
   // Fields and checkpoint now, besides those of the cadences.
   void write_fields();
   void write_checkpoint();
-  // The summary (steps done by this object, wall time since it was opened) and the final picture.
+  // The summary (steps done by this object, wall time since it was opened) and the final picture; closes
+  // log.txt (as the destructor does), unless a later run has opened its own: what the run logs after this
+  // (steps taken after a close) reaches stderr only.
   RunSummary close();
 
  private:
