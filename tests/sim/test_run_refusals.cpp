@@ -11,11 +11,13 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <string>
 #include <vector>
 
 #include "case_text.hpp"
 #include "grainflow/core/error.hpp"
+#include "grainflow/core/log.hpp"
 #include "grainflow/grains/grain_system.hpp"
 #include "grainflow/io/monitors.hpp"
 #include "grainflow/io/vtk_read.hpp"
@@ -97,10 +99,13 @@ std::string restarted_divergence(const std::string& case_file, const std::string
                                  const std::string& remove = "") {
   sim::run_case(sim::load_case(case_file, {"time.end=" + end}), quiet(dir));
   if (!remove.empty()) std::filesystem::remove(remove);
+  const std::string case_before = test_support::slurp(dir + "/case.toml");
   try {
     sim::restart_run(dir, {"time.end=" + restart_end}, quiet(dir));
     ADD_FAILURE() << "the restarted run did not diverge";
   } catch (const DivergenceError& d) {
+    // diverged before its first checkpoint: case.toml is still the checkpoint's case (without the --set)
+    EXPECT_EQ(test_support::slurp(dir + "/case.toml"), case_before);
     std::string text = d.what();
     for (std::size_t at = text.find(dir); at != std::string::npos; at = text.find(dir, at + as_dir.size()))
       text.replace(at, dir.size(), as_dir);
@@ -321,21 +326,48 @@ TEST(RunRefusals, DivergedGrainInAFluidAfterARestartIsNamedAsInTheUninterruptedR
   EXPECT_EQ(tail, e.substr(e.find(row) + row.size()));
 }
 
-// A restart refused in its first step leaves case.toml the case of the last checkpoint, so that the hint's
-// `grainflow restart DIR` continues (review RH5, issue 2): the water box with a bead 6 mm wide in h = 4 mm
-// (OCM takes it) run with checkpoints every 4 ms and stopped at t = 4 ms, its last checkpoint; restarted with
-// --set coupling.porosity=pcm (PCM refuses grains wider than their elements), refused in step 3, the hint
-// saying that the restart continues with the checkpoint's case and that the --set was not saved. case.toml
-// is then byte for byte the one before the refused restart, and the plain restart runs to time.end = 10 ms, its
-// checkpoint and case.toml byte for byte those of the run straight to 10 ms. Without the change case.toml held the PCM
-// override (written before the first step) and the hint's restart was refused again.
-TEST(RunRefusals, RestartRefusedBeforeItsFirstCheckpointLeavesCaseTomlSoTheHintContinues) {
+namespace {
+// Every file of an output folder (log.txt too) by name, with its bytes.
+std::map<std::string, std::string> folder_files(const std::string& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& f : std::filesystem::directory_iterator(dir))
+    files[f.path().filename().string()] = test_support::slurp(f.path().string());
+  return files;
+}
+
+// The files of `before` (folder_files) missing from dir, changed or new there, by name ("" if none).
+std::string changed_files(const std::map<std::string, std::string>& before, const std::string& dir) {
+  const std::map<std::string, std::string> now = folder_files(dir);
+  std::string changed;
+  for (const auto& [name, bytes] : before)
+    if (!now.count(name) || now.at(name) != bytes) changed += name + " ";
+  for (const auto& f : now)
+    if (!before.count(f.first)) changed += f.first + " (new) ";
+  return changed;
+}
+}  // namespace
+
+// A restart that switches to PCM or the predictor-corrector with grains wider than their elements at the
+// checkpoint is refused at load, before anything is written or stepped (issue 2), with the refusal `grainflow
+// check` gives the case at t = 0 (CoupledStepper::check_resolved_grains at the checkpoint's positions, named
+// by sim::setup_refusal): the water box with a fixed bead 6 mm wide in h = 4 mm (OCM takes it) run with
+// checkpoints every 4 ms and stopped at t = 4 ms, its last checkpoint; restarted with --set coupling.porosity=pcm,
+// through restart_run (the CLI's `grainflow restart`) and Session::restart (Python's Simulation.restart), and with
+// --set coupling.scheme=predictor_corrector. Each refusal is check's text of that --set (the bead is where it was
+// at t = 0: the same count, d / h, d and h), at "t = 0.004 s (the restart's checkpoint, before step 3)" where
+// check says "t = 0 s (before step 1)", the where the output's case.toml, the hint check's with that nothing
+// was written and that the restart without the --set continues; every file of the folder (log.txt, case.toml,
+// monitors.csv, the .pvd, checkpoint.bin) is byte for byte as before. The plain restart (OCM all along: no
+// refusal) then runs to time.end = 10 ms, its checkpoint and case.toml byte for byte those of the run straight
+// to 10 ms. Without the change the restart was refused in step 3 ("in step 3 (t = 0.004 s to 0.006 s)"),
+// after log.txt had been written to.
+TEST(RunRefusals, RestartSwitchingToPcmOrThePredictorCorrectorWithWideGrainsIsRefusedAtLoadAsCheckRefusesIt) {
   const std::string folder = scratch("run-refusal-restart-pcm");
   std::filesystem::create_directories(folder);
   std::ofstream(folder + "/box.geo") << box_geo;
   std::ofstream(folder + "/case.toml") << std::string(water_box) +
                                               "[[grains]]\ngenerator = \"single\"\nposition = [0.012, 0.02]\n"
-                                              "radius = 3e-3\n";
+                                              "radius = 3e-3\nfixed = true\n";
   const std::string whole = scratch("run-refusal-restart-pcm-whole"), dir = scratch("run-refusal-restart-pcm-out");
   const std::vector<std::string> every_4ms = {"output.checkpoint_interval=0.004"};
   sim::run_case(sim::load_case(folder + "/case.toml", every_4ms), quiet(whole));
@@ -343,17 +375,98 @@ TEST(RunRefusals, RestartRefusedBeforeItsFirstCheckpointLeavesCaseTomlSoTheHintC
     sim::Session cut(sim::load_case(folder + "/case.toml", every_4ms), quiet(dir));
     cut.advance_to(0.004);  // the cadence's checkpoint of step 2; then stopped
   }
-  const std::string before = test_support::slurp(dir + "/case.toml");
-  const std::string e = error_of([&] { sim::restart_run(dir, {"coupling.porosity=pcm"}, quiet(dir)); });
-  expect_parts(e, {"in step 3 (t = 0.004 s to 0.006 s)", "coupling.porosity = \"ocm\"",
-                   "; the output written so far is in " + dir + "; `grainflow restart " + dir +
-                       "` continues from the last checkpoint" + unsaved_set_note(dir) + ")"});
-  EXPECT_EQ(test_support::slurp(dir + "/case.toml"), before);
+  log::close_file();  // as in a new process (the CLI's): dir/log.txt is no longer the open log
+  const std::map<std::string, std::string> before = folder_files(dir);
+  ASSERT_EQ(before.count("log.txt"), 1u);
+  ASSERT_EQ(before.count("checkpoint.bin"), 1u);
+  const std::string restarted_as = "at t = 0.004 s (the restart's checkpoint, before step 3): ";
+  const std::string not_written = "; the restart wrote nothing in " + dir + ": `grainflow restart " + dir +
+                                  "` without this --set continues with the case of its checkpoint (" + dir +
+                                  "/case.toml))";
+  for (const std::string set : {"coupling.porosity=pcm", "coupling.scheme=predictor_corrector"}) {
+    SCOPED_TRACE(set);
+    // check's refusal of the case with that --set, as the restart gives it
+    std::string expected = error_of([&] { sim::check_case(sim::load_case(folder + "/case.toml", {set})); });
+    const std::string at_start = "at t = 0 s (before step 1): ";
+    ASSERT_NE(expected.find(at_start), std::string::npos) << expected;
+    ASSERT_EQ(expected.substr(0, folder.size() + 11), folder + "/case.toml:") << expected;
+    expected.replace(expected.find(at_start), at_start.size(), restarted_as);
+    expected.replace(0, folder.size(), dir);
+    ASSERT_EQ(expected.back(), ')');
+    expected.replace(expected.size() - 1, 1, not_written);
+    expect_parts(expected, {"grains[1], grain 1 (body 1): ", "1 grain(s)", "d = 0.006 m in elements of h = "});
 
-  const sim::RunSummary s = sim::restart_run(dir, {}, quiet(dir));  // the hint's command
+    EXPECT_EQ(error_of([&] { sim::restart_run(dir, {set}, quiet(dir)); }), expected);
+    EXPECT_EQ(changed_files(before, dir), "");
+    EXPECT_EQ(error_of([&] { sim::Session::restart(dir, {set}, quiet(dir)); }), expected);
+    EXPECT_EQ(changed_files(before, dir), "");
+  }
+
+  const sim::RunSummary s = sim::restart_run(dir, {}, quiet(dir));  // OCM all along: not refused
   EXPECT_NEAR(s.t_end, 0.01, 1e-12);
   test_support::expect_same_bytes(whole + "/checkpoint.bin", dir + "/checkpoint.bin");
   test_support::expect_same_bytes(whole + "/case.toml", dir + "/case.toml");
+}
+
+// A case PCM all along whose grain came into finer elements in the step that wrote the checkpoint (the rod of
+// GrainNames.GrainComingIntoFinerElementsIsRefusedInItsStep..., thrown down into a mesh graded from h = 8 mm to
+// 1.5 mm, with a checkpoint every step): the run is refused in its step n, and the plain restart from the
+// checkpoint of step n - 1 is refused at load with that refusal (the same grain, position, count and figures: step
+// n's criterion at the same positions), "at t = (n - 1) dt s (the restart's checkpoint, before step n)" for "in step
+// n (t = ... s to ... s)", every file of the folder as before, the hint naming the restart that continues: `grainflow
+// restart DIR --set coupling.porosity=ocm`, which then runs (review RH2, session 28). Without the change the restart
+// was refused in step n again, after log.txt had been written to.
+TEST(RunRefusals, RestartOfAPcmCaseWithAGrainComeIntoFinerElementsIsRefusedAtLoadNamingTheRestartThatContinues) {
+  const std::string folder = scratch("run-refusal-restart-finer"), dir = scratch("run-refusal-restart-finer-out");
+  std::filesystem::create_directories(folder);
+  std::ofstream(folder + "/graded.geo") << R"(Point(1) = {0, 0, 0, 0.0015}; Point(2) = {0.02, 0, 0, 0.0015};
+Point(3) = {0.02, 0.04, 0, 0.008}; Point(4) = {0, 0.04, 0, 0.008};
+Line(1) = {1, 2}; Line(2) = {2, 3}; Line(3) = {3, 4}; Line(4) = {4, 1};
+Curve Loop(1) = {1, 2, 3, 4};
+Plane Surface(1) = {1};
+Physical Curve("bottom") = {1};
+Physical Curve("walls") = {2, 3, 4};
+Physical Surface("fluid") = {1};
+)";
+  std::string text = std::string(water_box) +
+                     "[[materials]]\nname = \"steel\"\ndensity = 8000.0\n[[grains]]\ngenerator = \"single\"\n"
+                     "shape = \"rod\"\nrod_spheres = 2\nmaterial = \"steel\"\nposition = [0.01, 0.03]\n"
+                     "radius = 1.5e-3\nvelocity = [0.0, -2.0]\n";
+  text.replace(text.find("box.geo"), 7, "graded.geo");
+  text.replace(text.find("porosity = \"ocm\""), 16, "porosity = \"pcm\"");
+  std::ofstream(folder + "/case.toml") << text;
+  const std::vector<std::string> every_step = {"time.dt=1e-3", "time.end=0.02", "output.interval=1e-3",
+                                               "output.checkpoint_interval=1e-3"};
+  const std::string run =
+      error_of([&] { sim::run_case(sim::load_case(folder + "/case.toml", every_step), quiet(dir)); });
+  log::close_file();  // as in a new process (the CLI's): dir/log.txt is no longer the open log
+  const std::string in_step = ": in step ", hint = " (use coupling.porosity = \"ocm\"";
+  const auto at_step = run.find(in_step), at_colon = run.find("): ", at_step), at_hint = run.find(hint);
+  ASSERT_NE(at_step, std::string::npos) << run;
+  ASSERT_NE(at_colon, std::string::npos) << run;
+  ASSERT_NE(at_hint, std::string::npos) << run;
+  const long n = std::stol(run.substr(at_step + in_step.size()));
+  ASSERT_GT(n, 1) << run;  // (at t = 0 the rod is in the coarse elements: check accepts the case)
+  char when[128];
+  std::snprintf(when, sizeof when,
+                ": at t = %.6g s (the restart's checkpoint, before step %ld): ", double(n - 1) * 1e-3, n);
+  ASSERT_EQ(run.substr(0, folder.size()), folder) << run;
+  const std::string expected =
+      dir + run.substr(folder.size(), at_step - folder.size()) + when +
+      run.substr(at_colon + 3, at_hint - at_colon - 3) + hint +
+      " for grains wider than the mesh size (or a coarser mesh); the restart wrote nothing in " + dir +
+      ": `grainflow restart " + dir +
+      " --set coupling.porosity=ocm` continues (OCM with the staggered scheme takes grains "
+      "wider than their elements))";
+  const std::map<std::string, std::string> before = folder_files(dir);
+  ASSERT_EQ(before.count("checkpoint.bin"), 1u);
+  EXPECT_EQ(error_of([&] { sim::restart_run(dir, {}, quiet(dir)); }), expected);
+  EXPECT_EQ(changed_files(before, dir), "");
+  EXPECT_EQ(error_of([&] { sim::Session::restart(dir, {}, quiet(dir)); }), expected);
+  EXPECT_EQ(changed_files(before, dir), "");
+
+  const sim::RunSummary s = sim::restart_run(dir, {"coupling.porosity=ocm", "time.end=0.015"}, quiet(dir));
+  EXPECT_NEAR(s.t_end, 0.015, 1e-12);
 }
 
 // The same sled in a coupled run (the water box; beads 1 mm wide in h = 4 mm): the grains' divergence is

@@ -68,6 +68,9 @@ class RunModel {
   // dir: the output directory (dir/checkpoint.bin is read); output_index: of the next field
   // output (the last one written is output_index - 1).
   virtual void load(std::istream& in, const std::string& dir, long output_index) = 0;
+  // Restart: refusals of the loaded state under the case restarted with (its --set), after load and before
+  // anything in dir is written; step: the checkpoint's step count (the restart's first step is step + 1).
+  virtual void check_restart(const std::string& /*dir*/, long /*step*/) {}
 
   // Monitors: the column names, and a row for the current state (wall: seconds of the last step).
   virtual std::vector<std::string> monitor_columns() const = 0;
@@ -128,7 +131,9 @@ class RunLoop {
   // Fields and checkpoint now, besides those of the cadences.
   void write_fields();
   void write_checkpoint();
-  // The summary (steps done by this object, wall time since it was opened) and the final picture.
+  // The summary (steps done by this object, wall time since it was opened) and the final picture; closes
+  // log.txt (as the destructor does), unless a later run has opened its own: what the run logs after this
+  // (steps taken after a close) reaches stderr only.
   RunSummary close();
 
  private:
