@@ -612,6 +612,16 @@ void bind_fluid_solver(py::module_& m, const char* name) {
           "Force of the liquid on the boundary `name` [N; N/m in 2D]: the reactions at its nodes plus the pressure "
           "on its solid share, int p phi N_i n (docs/coupling.md \"How momentum is exchanged\"; monitors' "
           "fluid_force_<name>_*).")
+      .def(
+          "torque",
+          [](const Solver& s, const std::string& b, const std::vector<double>& centre) {
+            const auto t = s.torque(b, to_vec<dim>(centre, "torque's centre"));
+            return std::vector<double>(t.data(), t.data() + Dim<dim>::n_spin);
+          },
+          py::arg("name"), py::arg("centre"),
+          "Moment of the liquid's node forces on the boundary `name` about `centre` [N m; N m/m in 2D, a list of one "
+          "number, z]: sum (x_a - centre) x f_a over the nodes whose f_a force(name) sums (monitors' "
+          "fluid_torque_<name>_*, about the origin).")
       .def_property_readonly("last_report", [](const Solver& s) { return fluid_report_dict(s.last_report()); });
 }
 

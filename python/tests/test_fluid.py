@@ -142,6 +142,30 @@ def test_callable_inflow_reproduces_poiseuille(tmp_path):
     assert sim.fluid.flux("outlet") == pytest.approx(2.0 / 3.0 * U_MAX * H, rel=0.01)
 
 
+def test_torque_on_the_channel_walls_about_its_mid_line_vanishes(tmp_path):
+    # Solver.torque (session 28): the moment of the node forces that Solver.force sums. Poiseuille flow is symmetric
+    # under y -> H - y: about a point of the mid-line y = H/2 the walls' shear moments (arms -+H/2, equal forces) and
+    # their pressure moments (p independent of y) cancel; the transfinite mesh's diagonals break the symmetry at the
+    # discretisation level only (asserted 1e-3 of H/2 |F_x|, measured 1e-5). About any other point c it is T - c x F
+    # to round-off (so about the origin -H/2 F_x), and the monitors' torque_walls_z is the torque about the origin.
+    path = write_case(tmp_path, STEADY)
+    sim = grainflow.Simulation(path, str(tmp_path / "out"), quiet=True)
+    sim.step()  # the steady solve
+    f = sim.fluid.force("walls")
+    mid = sim.fluid.torque("walls", [0.3, H / 2])
+    assert len(mid) == 1
+    assert abs(mid[0]) < 1e-3 * H / 2 * abs(f[0])
+    for c in ([0.0, 0.0], [-2.0, 1.5]):
+        d = [c[0] - 0.3, c[1] - H / 2]
+        expected = mid[0] - (d[0] * f[1] - d[1] * f[0])
+        assert sim.fluid.torque("walls", c)[0] == pytest.approx(expected, abs=1e-14)
+    lines = (tmp_path / "out" / "monitors.csv").read_text().splitlines()
+    row = dict(zip(lines[0].split(","), lines[-1].split(",")))
+    assert float(row["torque_walls_z"]) == pytest.approx(sim.fluid.torque("walls", [0.0, 0.0])[0], rel=1e-15)
+    with pytest.raises(grainflow.Error, match="torque's centre must have 2 components"):
+        sim.fluid.torque("walls", [0.0, 0.0, 0.0])
+
+
 def test_callable_of_x_and_t_equals_the_case_file_condition(tmp_path):
     # The case's ramped parabolic inflow written as a Python callable: the same run to round-off
     # (the arrays agree to 1e-12 of the peak: the same formula evaluated in the same order).

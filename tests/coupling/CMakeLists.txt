@@ -68,6 +68,9 @@ gf_add_test(angular_balance_ocm_pc_tests SOURCES test_angular_balance_ocm_pc.cpp
 # cluster's turn's share (a slip floor its normal part), the cluster's angular row closes (test_wall_cluster_kick.cpp,
 # four tests, about 1 s of CPU).
 gf_add_test(wall_cluster_kick_tests SOURCES test_wall_cluster_kick.cpp LIBS grainflow::coupling)
+# The coupled angular balance at walls: grains at a no-slip floor of a closed box, the walls' moment
+# (fluid::Solver::torque) closing the identity of angular_balance.hpp (test_wall_angular_balance.cpp, about 2 s of CPU).
+gf_add_test(wall_angular_balance_tests SOURCES test_wall_angular_balance.cpp LIBS grainflow::coupling)
 # A freely rotating fixed set in a fluid: a rotor's drag balance and spin-down, a plate hinged far away
 # against the translating set, a hinged flap's equilibrium, the angular momentum exchange
 # (test_rotating_sets.cpp, a few seconds of CPU).

@@ -182,33 +182,35 @@ struct RowMoments {
                   pressure = Eigen::Vector3d::Zero(), drag = Eigen::Vector3d::Zero(), lumped = Eigen::Vector3d::Zero();
 };
 
+// (Any mesh and liquid: test_wall_angular_balance.cpp's closed box sums them over its wall nodes too.)
 template <int dim>
-RowMoments row_moments(const PeriodicBoxLiquid<dim>& run, const coupling::CoupledStepper<dim>& stepper, double rho,
-                       const std::vector<Vec<dim>>& arm, const std::vector<double>& u0, const std::vector<double>& us) {
+RowMoments row_moments(const mesh::Mesh<dim>& mesh, const fluid::Solver<dim>& liquid,
+                       const coupling::CoupledStepper<dim>& stepper, double rho, const std::vector<Vec<dim>>& arm,
+                       const std::vector<double>& u0, const std::vector<double>& us) {
   constexpr int nn = dim + 1;
   using Jacobian = Eigen::Matrix<double, dim, dim>;
-  const auto& nodes = run.m.nodes();
-  const auto& eps = run.fluid.porosity();
-  const auto& p = run.fluid.pressure();
+  const auto& nodes = mesh.nodes();
+  const auto& eps = liquid.porosity();
+  const auto& p = liquid.pressure();
   const auto& gamma = stepper.drag_coefficient();
   const auto& vd = stepper.drag_velocity();
-  const auto masses = node_masses(run.m, eps, rho);
-  const double visc_mu = run.fluid.parameters().viscosity;
-  const bool symmetric = run.fluid.parameters().symmetric_stress;
+  const auto masses = node_masses(mesh, eps, rho);
+  const double visc_mu = liquid.parameters().viscosity;
+  const bool symmetric = liquid.parameters().symmetric_stress;
   RowMoments r;
   for (std::size_t a = 0; a < masses.size(); ++a)
     r.lumped += masses[a] * moment(arm[a], Vec<dim>(node_vector<dim>(us, a) - node_vector<dim>(u0, a)));
   constexpr int n_points = nn;
   const double qa = dim == 2 ? 2.0 / 3.0 : 0.5854101966249685, qb = dim == 2 ? 1.0 / 6.0 : 0.1381966011250105;
-  for (int e = 0; e < run.m.n_simplices(); ++e) {
-    const auto& sx = run.m.simplices()[std::size_t(e)];
+  for (int e = 0; e < mesh.n_simplices(); ++e) {
+    const auto& sx = mesh.simplices()[std::size_t(e)];
     Jacobian J;
     for (int k = 0; k < dim; ++k) J.col(k) = nodes[std::size_t(sx[std::size_t(k + 1)])] - nodes[std::size_t(sx[0])];
     const Jacobian Ji = J.inverse();
     Vec<dim> G[nn];
     G[0] = Vec<dim>::Zero();
     for (int k = 0; k < dim; ++k) G[k + 1] = Ji.row(k).transpose(), G[0] -= G[k + 1];
-    const double measure = run.m.measure(e);
+    const double measure = mesh.measure(e);
     std::size_t s[nn];
     double eps_c = 0.0;
     Vec<dim> grad_eps = Vec<dim>::Zero(), u[nn], du[nn];
@@ -243,6 +245,12 @@ RowMoments row_moments(const PeriodicBoxLiquid<dim>& run, const coupling::Couple
     }
   }
   return r;
+}
+
+template <int dim>
+RowMoments row_moments(const PeriodicBoxLiquid<dim>& run, const coupling::CoupledStepper<dim>& stepper, double rho,
+                       const std::vector<Vec<dim>>& arm, const std::vector<double>& u0, const std::vector<double>& us) {
+  return row_moments<dim>(run.m, run.fluid, stepper, rho, arm, u0, us);
 }
 
 // The parts, in N m s (2D: N s), not yet scaled: predicted() is C + dt (V + Pi - D) + K, what dL_fluid + `received`

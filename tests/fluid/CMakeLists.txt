@@ -6,6 +6,8 @@ gf_add_test(fluid_seam_and_shared_facets_tests SOURCES test_seam_and_shared_face
 gf_add_test(fluid_slip_names_and_prescribed_facets_tests SOURCES test_slip_names_and_prescribed_facets.cpp
   LIBS grainflow::fluid)
 gf_add_test(fluid_slip_flow_tests SOURCES test_slip_flow.cpp LIBS grainflow::fluid)
+# The fluid's torque on a named boundary: Taylor-Couette (2D, 3D), about two centres (test_boundary_torque.cpp).
+gf_add_test(fluid_boundary_torque_tests SOURCES test_boundary_torque.cpp LIBS grainflow::fluid)
 gf_add_test(fluid_linear_solver_tests SOURCES test_linear_solvers.cpp LIBS grainflow::fluid)
 # Verification runs of more than 20 s (ctest -L long; under 90 s each on one core, release build).
 add_executable(fluid_long_tests test_fluid_long.cpp)

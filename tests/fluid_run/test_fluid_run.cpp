@@ -414,6 +414,10 @@ type = "wall"
   // The shear stress mu U / H on the moving wall, per unit depth over a length of 1: -0.2 N.
   EXPECT_NEAR(m.column("force_top_x").back(), -0.2, 1e-6);
   EXPECT_NEAR(m.column("force_bottom_x").back(), 0.2, 1e-6);
+  // Their moments about the origin (torque_NAME_z, session 28): the lid's shear at y = H = 1, -H F_x = 0.2 N m/m (the
+  // pressure is uniform: no normal force); the floor's at y = 0, none.
+  EXPECT_NEAR(m.column("torque_top_z").back(), 0.2, 1e-6);
+  EXPECT_NEAR(m.column("torque_bottom_z").back(), 0.0, 1e-6);
 }
 
 // A 3D run: tetrahedra out, a rectangular parabolic inlet, the flux through the outlet equal to the

@@ -187,9 +187,10 @@ TEST(CoupledRun, WritesTheDocumentedOutput) {
   // centre in the mesh and no clamp is exact: docs/coupling.md), 1e-12 relative.
   const auto m = io::read_monitor_csv(dir + "/monitors.csv");
   EXPECT_EQ(m.rows.size(), 31u);
-  for (const char* c : {"kinetic_energy", "n_contacts", "force_box_y", "fluid_iterations", "divergence_norm",
-                        "flux_bottom", "fluid_force_bottom_y", "porosity_clamps", "grains_outside_mesh",
-                        "outside_drag_validity", "max_implicit_factor", "max_divergence", "volume_error"})
+  for (const char* c :
+       {"kinetic_energy", "n_contacts", "force_box_y", "fluid_iterations", "divergence_norm", "flux_bottom",
+        "fluid_force_bottom_y", "fluid_torque_bottom_z", "porosity_clamps", "grains_outside_mesh",
+        "outside_drag_validity", "max_implicit_factor", "max_divergence", "volume_error"})
     EXPECT_EQ(m.column(c).size(), 31u) << c;
   const double grain_volume = 40 * std::numbers::pi * 5e-4 * 5e-4;
   for (double v : m.column("grain_volume")) EXPECT_NEAR(v, grain_volume, 1e-15);

@@ -1411,6 +1411,23 @@ typename Solver<dim>::Point Solver<dim>::force(const std::string& name) const {
 }
 
 template <int dim>
+typename Dim<dim>::Spin Solver<dim>::torque(const std::string& name, const Point& centre) const {
+  const Impl& m = *impl_;
+  typename Dim<dim>::Spin total = Dim<dim>::Spin::Zero();
+  if (!m.ready || report_.n_iterations == 0) return total;
+  for (int i : mesh_->nodes_of(name)) {
+    auto it = std::lower_bound(m.reaction_nodes.begin(), m.reaction_nodes.end(), i);
+    if (it == m.reaction_nodes.end() || *it != i) continue;  // open boundary: no reaction
+    const std::size_t r = static_cast<std::size_t>(it - m.reaction_nodes.begin());
+    Point f;  // the node's share of force(name)
+    for (int c = 0; c < dim; ++c)
+      f[c] = -m.reaction_force[r * dim + c] + (m.solid_pressure_any ? m.solid_pressure[r * dim + c] : 0.0);
+    total += Dim<dim>::cross_to_spin(Point(mesh_->nodes()[static_cast<std::size_t>(i)] - centre), f);
+  }
+  return total;
+}
+
+template <int dim>
 int Solver<dim>::velocity_constraint(int node, Eigen::Matrix<double, dim, dim>& frame) const {
   const Impl& m = *impl_;
   if (!m.ready) throw Error("the fluid is not set up yet", "fluid::Solver::velocity_constraint", "step it first");

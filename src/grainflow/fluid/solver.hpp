@@ -215,6 +215,13 @@ class Solver {
   // slip boundaries. A node on several of them counts in the force of each (reaction and share).
   double flux(const std::string& name) const;
   Point force(const std::string& name) const;
+  // The moment of the same node forces about `centre` [N m; N m/m in 2D]: sum over the boundary's nodes of (x_a -
+  // centre) x f_a, f_a the node's reaction plus its solid-share pressure as force(name) sums them (2D: the z
+  // component). So torque(name, c') = torque(name, c) - (c' - c) x force(name) to round-off. A node's arm is its own
+  // position (a wall image at a periodic seam holds its own reaction). With the Laplacian viscous form (the default;
+  // not Parameters::symmetric_stress) the reactions hold the pseudo-traction mu dn u - p n, not sigma n: its moment
+  // differs from the stress's where the wall's velocity has a rotation (docs/fluid.md "Running, output, restart").
+  typename Dim<dim>::Spin torque(const std::string& name, const Point& centre) const;
   // The velocity condition of node i as setup() made it (the first step calls it; throws before): the number of
   // its velocity's prescribed directions, dim at a wall or velocity node, a slip node's normals (1, or more where
   // slip walls meet), 0 where the velocity is solved (inside, on an open boundary, a periodic image that follows

@@ -140,6 +140,8 @@ class CoupledRun final : public RunModel {
     for (const auto& b : case_.fluid.boundaries) {
       c.push_back("flux_" + b.name);
       for (int a = 0; a < dim; ++a) c.push_back("fluid_force_" + b.name + "_" + axes[a]);
+      // its moment about the origin (fluid::Solver::torque; about c: T - c x F)
+      for (int a = dim == 2 ? 2 : 0; a < 3; ++a) c.push_back("fluid_torque_" + b.name + "_" + axes[a]);
     }
     // The fluid's force and torque on each fixed set (CoupledStepper::fixed_fluid_force), named as
     // the contacts' force_<tag>_* columns (a tag may not be a fluid boundary's name: Case::validate).
@@ -170,6 +172,8 @@ class CoupledRun final : public RunModel {
       row.push_back(s.flux(b.name));
       const Point f = s.force(b.name);
       for (int a = 0; a < dim; ++a) row.push_back(f[a]);
+      const auto torque = s.torque(b.name, Point::Zero());
+      for (int a = 0; a < Dim<dim>::n_spin; ++a) row.push_back(torque[a]);
     }
     for (std::size_t k = 0; k < fixed_tags_.size(); ++k) {  // before the first step: none yet
       const bool has = stepper_ && k < stepper_->fixed_fluid_force().size();

@@ -12,7 +12,8 @@
 //                      drag_coefficient gamma [kg/(m^3 s)])
 //   monitors.csv       one row per step: the grain columns, the fluid columns (fluid_iterations,
 //                      fluid_change, divergence_norm, max_fluid_speed, fluid_assembly_time,
-//                      fluid_solve_time, flux_NAME, fluid_force_NAME_x/y(/z)), the coupling counters
+//                      fluid_solve_time, flux_NAME, fluid_force_NAME_x/y(/z), fluid_torque_NAME_z
+//                      (3D _x/_y/_z: about the origin)), the coupling counters
 //                      (porosity_clamps, max_solid_fraction, grains_outside_mesh,
 //                      outside_drag_validity, max_implicit_factor, explicit_unstable,
 //                      max_divergence) and the volume balance (fluid_volume = sum_i eps_i V_i,

@@ -78,6 +78,8 @@ class FluidRun final : public RunModel {
     for (const auto& b : case_.fluid.boundaries) {
       c.push_back("flux_" + b.name);
       for (int a = 0; a < dim; ++a) c.push_back("force_" + b.name + "_" + axes[a]);
+      // its moment about the origin (fluid::Solver::torque; about c: T - c x F)
+      for (int a = dim == 2 ? 2 : 0; a < 3; ++a) c.push_back("torque_" + b.name + "_" + axes[a]);
     }
     return c;
   }
@@ -94,6 +96,8 @@ class FluidRun final : public RunModel {
       row.push_back(s.flux(b.name));
       const Vec<dim> f = s.force(b.name);
       for (int a = 0; a < dim; ++a) row.push_back(f[a]);
+      const auto torque = s.torque(b.name, Vec<dim>::Zero());
+      for (int a = 0; a < Dim<dim>::n_spin; ++a) row.push_back(torque[a]);
     }
   }
 

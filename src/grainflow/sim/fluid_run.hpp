@@ -7,8 +7,8 @@
 //   case.toml          the resolved case (absolute mesh path): what `restart` reads
 //   fluid.pvd          fluid_NNNNNN.vtu (point data: velocity, pressure, porosity, drag)
 //   monitors.csv       one row per step: time, step, iterations, change, divergence norm, maximum
-//                      speed, assembly/solve/wall seconds, then flux_NAME and force_NAME_x/y(/z) for
-//                      every [[fluid.boundaries]] entry
+//                      speed, assembly/solve/wall seconds, then flux_NAME, force_NAME_x/y(/z) and
+//                      torque_NAME_z (3D _x/_y/_z, about the origin) for every [[fluid.boundaries]] entry
 //   checkpoint.bin     the last checkpoint (exact restart)
 //   final.png          the velocity magnitude of the last state (3D: on the mid-plane slice)
 //   log.txt
