@@ -51,14 +51,14 @@ Eigen::Vector3d spin3(const Eigen::Matrix<double, 1, 1>& t) { return Eigen::Vect
 Eigen::Vector3d spin3(const Eigen::Vector3d& t) { return t; }
 
 struct Record {
-  double identity = 0.0;         // worst |dL_f + dL_g + dt T_walls - predicted| of L, over the steps and centres
-  double without_walls = 0.0;    // worst |dL_f + dL_g - predicted| of L
-  double wall_moment = 0.0;      // largest dt |T_walls| of L
-  double kick_at_walls = 0.0;    // largest |sum_i r_i x G_i| of L
-  double grain_row = 0.0;        // worst |received - sum_q r_q x m_q dv_q| of L
-  double share_check = 0.0;      // largest |u*(x_q) rebuilt - the stepper's| [m/s]
-  double linear = 0.0;           // worst |dP_f + dP_g + dt F_walls| of sum_q m_q |v_q^0|
-  double parts = 0.0;            // largest |C + dt (V + Pi - D)| of L (the discretisation's own moment)
+  double identity = 0.0;       // worst |dL_f + dL_g + dt T_walls - predicted| of L, over the steps and centres
+  double without_walls = 0.0;  // worst |dL_f + dL_g - predicted| of L
+  double wall_moment = 0.0;    // largest dt |T_walls| of L
+  double kick_at_walls = 0.0;  // largest |sum_i r_i x G_i| of L
+  double grain_row = 0.0;      // worst |received - sum_q r_q x m_q dv_q| of L
+  double share_check = 0.0;    // largest |u*(x_q) rebuilt - the stepper's| [m/s]
+  double linear = 0.0;         // worst |dP_f + dP_g + dt F_walls| of sum_q m_q |v_q^0|
+  double parts = 0.0;          // largest |C + dt (V + Pi - D)| of L (the discretisation's own moment)
 };
 
 template <int dim>

@@ -16,8 +16,8 @@
 //     moment on the inner cylinder is 2 pi R1^2 mu u_theta'(R1) = 2 pi R1^2 mu (A - B / R1^2) = -5 pi / 6 here, not
 //     the stress's -4 pi / 3: asserted to the same tolerance (what docs/fluid.md says of the Laplacian form).
 //     3D: the same annulus as a hollow cylinder of height H = 0.5 periodic along z (2 cells, Kuhn tetrahedra): T_z = T
-//     H, x and y components zero (to 1e-10 of |T H|: the mesh is symmetric under z -> H - z only up to the Kuhn
-//     diagonals, so they are asserted against the discretisation's 1e-2), n_r = 8.
+//     H, x and y components zero (asserted 1e-10 of |T H|, measured 2e-15: the annulus' reactions cancel around the
+//     axis), n_r = 16 (16 x 128 x 2 cells).
 // (b) Consistency: torque(name, c') = torque(name, c) - (c' - c) x force(name) to round-off (1e-12 of |T| + |c' - c|
 //     |F|), with a flow that has a force (the inner wall translating as well as turning, 3D about a tilted axis) and a
 //     porosity < 1 at the walls, so that the solid share's pressure is in both.
@@ -247,4 +247,62 @@ TEST(BoundaryTorque, TorqueAboutTwoCentresDiffersByTheForcesMoment2DAnd3D) {
     EXPECT_GT(arm, 0.1);
     EXPECT_LT(worst, 1e-12);
   }
+}
+
+// (c) A node on two boundaries with a velocity condition holds both boundaries' parts of its reaction (review RH4,
+//     session 28; docs/fluid.md "Running, output, restart"): the reaction of node i is the residual of its rows, the
+//     consistent int t N_i over every facet through i, and at a corner of a wall and a velocity inlet that is the
+//     wall's shear share plus the inlet's pressure share, so force("walls") (and torque, the same node forces)
+//     holds about p_in h / 2 of the inlet's push per corner, h the inlet's facet length: an O(h) deficit, not
+//     round-off. Steady Stokes Poiseuille, L = 1, H = 0.5, mu = 0.1, parabolic inlet U_max = 0.3 (G = 8 mu U_max /
+//     H^2 = 0.96, p_in = G L, the walls' force G L H = 0.48 with p_out = 0), structured box 2 ny x ny.
+//     Asserted: (i) the deficit converges at first order (both orders in [0.9, 1.3]: the second-order remainder lifts
+//     the coarse meshes' order above 1; 2 would be the wall's own discretisation); (ii) the two corners' share
+//     p_in h explains it: G L H - p_in h - F_x below a tenth of p_in h at ny = 64 (what is left is second order);
+//     (iii) with an open inlet at p_in (its traction imposed, the corner's reaction is the wall's alone) F_x = G L H to
+//     1e-12 (Poiseuille.Channel2D checks the profile). Measured (2026-12-16): deficits 7.1e-2, 3.4e-2, 1.6e-2 of G L H
+//     at ny = 16, 32, 64 (orders 1.07, 1.05; the Python channel case's 0.446 of 0.48 is its ny = 16); left after
+//     p_in h 8.3e-3, 2.4e-3, 6.7e-4; open inlet 5e-15.
+TEST(BoundaryForce, AWallNodeSharedWithAVelocityInletHoldsTheInletsPressureShare2D) {
+  constexpr double L = 1.0, Hc = 0.5, mu = 0.1, u_max = 0.3;
+  const double G = 8 * mu * u_max / (Hc * Hc), p_in = G * L, exact = G * L * Hc;
+  auto wall_force = [&](int ny, bool open_inlet) {
+    const auto mesh = mesh::structured_box<2>(Vec2::Zero(), Vec2(L, Hc), {2 * ny, ny});
+    Parameters<2> par;
+    par.viscosity = mu;
+    par.steady = true;
+    par.stokes = true;
+    Solver<2> s(mesh, par);
+    s.set_wall("bottom");
+    s.set_wall("top");
+    if (open_inlet) {
+      s.set_open("left", p_in);
+      s.set_backflow_stabilisation("left", 0.0);  // the plain traction -p_in n
+    } else {
+      s.set_velocity("left",
+                     [&](const Vec2& x, double) { return Vec2(4 * u_max * x.y() * (Hc - x.y()) / (Hc * Hc), 0); });
+    }
+    s.set_open("right", 0.0);
+    s.solve_steady();
+    return s.force("bottom").x() + s.force("top").x();
+  };
+  std::vector<double> deficit, left;
+  for (int ny : {16, 32, 64}) {
+    const double F = wall_force(ny, false), h = Hc / ny;
+    deficit.push_back((exact - F) / exact);
+    left.push_back(std::abs(exact - p_in * h - F) / exact);
+    std::printf(
+        "  velocity inlet, ny = %d: walls' F_x %.6f of G L H %.3f, deficit %.2e; less the corners' p_in h %.2e\n", ny,
+        F, exact, deficit.back(), left.back());
+  }
+  const double order_coarse = std::log2(deficit[0] / deficit[1]), order_fine = std::log2(deficit[1] / deficit[2]);
+  std::printf("  deficit's orders %.2f, %.2f\n", order_coarse, order_fine);
+  EXPECT_GT(order_coarse, 0.9);
+  EXPECT_LT(order_coarse, 1.3);
+  EXPECT_GT(order_fine, 0.9);
+  EXPECT_LT(order_fine, 1.3);
+  EXPECT_LT(left[2], 0.1 * p_in * (Hc / 64) / exact);
+  const double open = wall_force(16, true);
+  std::printf("  open inlet at p_in, ny = 16: walls' F_x %.15f (error %.1e)\n", open, std::abs(open - exact) / exact);
+  EXPECT_NEAR(open, exact, 1e-12 * exact);
 }

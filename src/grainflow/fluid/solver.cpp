@@ -1391,6 +1391,10 @@ double Solver<dim>::flux(const std::string& name) const {
   return total;
 }
 
+// A node on two boundaries counts in the force of each, and its reaction holds both their parts: a wall's corner with
+// a velocity inlet holds p h / 2 of the inlet's push, an O(h) part of the wall's force (BoundaryForce.*; next to an
+// open boundary, whose traction is imposed, the corner's reaction is the wall's alone). Splitting it would need the
+// traction on each facet, which the reactions do not give (docs/fluid.md "Running, output, restart").
 template <int dim>
 typename Solver<dim>::Point Solver<dim>::force(const std::string& name) const {
   const Impl& m = *impl_;
