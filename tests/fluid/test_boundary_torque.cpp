@@ -14,7 +14,8 @@
 //     tolerance, about the origin. Measured (2026-12-16): see the printed line and docs/fluid.md's table.
 //     The Laplacian viscous form (the default) has the reaction of mu grad u . n - p n (the pseudo-traction), whose
 //     moment on the inner cylinder is 2 pi R1^2 mu u_theta'(R1) = 2 pi R1^2 mu (A - B / R1^2) = -5 pi / 6 here, not
-//     the stress's -4 pi / 3: asserted to the same tolerance (what docs/fluid.md says of the Laplacian form).
+//     the stress's -4 pi / 3: asserted to the same tolerance (what docs/fluid.md says of the Laplacian form); the outer
+//     cylinder, at rest, has the stress's +4 pi / 3 with this form too (measured 2.0e-4, asserted 1e-3).
 //     3D: the same annulus as a hollow cylinder of height H = 0.5 periodic along z (2 cells, Kuhn tetrahedra): T_z = T
 //     H, x and y components zero (asserted 1e-10 of |T H|, measured 2e-15: the annulus' reactions cancel around the
 //     axis), n_r = 16 (16 x 128 x 2 cells).
@@ -160,6 +161,12 @@ TEST(BoundaryTorque, TaylorCouetteWithTheLaplacianFormHasThePseudoTractionsMomen
       "the stress's %.6f\n",
       r.inner.z(), pseudo, error, couette_torque(1.0, 1.0));
   EXPECT_LT(error, 1e-3);
+  // the outer cylinder is at rest: there mu (grad u)^T n vanishes and the pseudo-traction is the stress (docs/fluid.md;
+  // review RH4), so its torque is the stress's +4 pi / 3 with this form too, at the symmetric form's tolerance
+  const double error_outer = std::abs(r.outer.z() + couette_torque(1.0, 1.0)) / std::abs(couette_torque(1.0, 1.0));
+  std::printf("  the outer (at rest): T_outer %.6f, the stress's %.6f (error %.2e)\n", r.outer.z(),
+              -couette_torque(1.0, 1.0), error_outer);
+  EXPECT_LT(error_outer, 1e-3);
 }
 
 TEST(BoundaryTorque, TaylorCouettePeriodicHollowCylinder3D) {
