@@ -1391,6 +1391,10 @@ double Solver<dim>::flux(const std::string& name) const {
   return total;
 }
 
+// A node on two boundaries counts in the force of each, and its reaction holds both their parts: a wall's corner with
+// a velocity inlet holds p h / 2 of the inlet's push, an O(h) part of the wall's force (BoundaryForce.*; next to an
+// open boundary, whose traction is imposed, the corner's reaction is the wall's alone). Splitting it would need the
+// traction on each facet, which the reactions do not give (docs/fluid.md "Running, output, restart").
 template <int dim>
 typename Solver<dim>::Point Solver<dim>::force(const std::string& name) const {
   const Impl& m = *impl_;
@@ -1407,6 +1411,23 @@ typename Solver<dim>::Point Solver<dim>::force(const std::string& name) const {
     }
   }
   if (m.solid_pressure_any) total += solid;  // fluid only: the reactions' sum untouched, bit for bit
+  return total;
+}
+
+template <int dim>
+typename Dim<dim>::Spin Solver<dim>::torque(const std::string& name, const Point& centre) const {
+  const Impl& m = *impl_;
+  typename Dim<dim>::Spin total = Dim<dim>::Spin::Zero();
+  if (!m.ready || report_.n_iterations == 0) return total;
+  for (int i : mesh_->nodes_of(name)) {
+    auto it = std::lower_bound(m.reaction_nodes.begin(), m.reaction_nodes.end(), i);
+    if (it == m.reaction_nodes.end() || *it != i) continue;  // open boundary: no reaction
+    const std::size_t r = static_cast<std::size_t>(it - m.reaction_nodes.begin());
+    Point f;  // the node's share of force(name)
+    for (int c = 0; c < dim; ++c)
+      f[c] = -m.reaction_force[r * dim + c] + (m.solid_pressure_any ? m.solid_pressure[r * dim + c] : 0.0);
+    total += Dim<dim>::cross_to_spin(Point(mesh_->nodes()[static_cast<std::size_t>(i)] - centre), f);
+  }
   return total;
 }
 
