@@ -11,7 +11,7 @@ else()
   set(petsc_source petsc_unavailable.cpp)
 endif()
 
-add_library(grainflow_fluid linear_solver.cpp ${petsc_source} solver.cpp)
+add_library(grainflow_fluid boundary_setup.cpp linear_solver.cpp ${petsc_source} solver.cpp)
 add_library(grainflow::fluid ALIAS grainflow_fluid)
 target_link_libraries(grainflow_fluid PUBLIC grainflow::core grainflow::mesh
   PRIVATE ${UMFPACK_LIBRARY} ${AMD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY} grainflow_warnings)

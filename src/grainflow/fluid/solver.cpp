@@ -14,6 +14,7 @@
 
 #include "grainflow/core/error.hpp"
 #include "grainflow/core/log.hpp"
+#include "grainflow/fluid/boundary_setup.hpp"
 
 namespace grainflow::fluid {
 
@@ -545,8 +546,6 @@ void Solver<dim>::setup() {
   // Boundary conditions per node: wall > velocity > slip > open (priority where boundaries meet).
   m.kind.assign(n_nodes, Impl::free_node);
   m.dirichlet_condition.assign(n_nodes, nullptr);
-  m.slip_frame.assign(n_nodes, Eigen::Matrix<double, dim, dim>::Zero());
-  m.slip_n_normals.assign(n_nodes, 0);
   m.pressure_fixed = false;
   for (BoundaryType type : {BoundaryType::velocity, BoundaryType::wall})
     for (const auto& [name, bc] : conditions_)
@@ -555,125 +554,15 @@ void Solver<dim>::setup() {
           m.kind[i] = Impl::dirichlet;
           m.dirichlet_condition[i] = &bc;
         }
-  // Slip: per node, the normals of each slip boundary through it, then an orthonormal basis of their
-  // span (a corner of two slip walls constrains both normals). A direction counts as new when its part
-  // off the span already held exceeds new_direction (0.3, the sine of 17.5 degrees). Within one
-  // boundary, the facets at a node are grouped by direction: a facet joins the first group whose area-weighted
-  // mean normal m it meets at no more than the feature angle, n.m >= 1 - 2 new_direction^2 (34.9
-  // degrees: averaging two facets at that angle leaves each one's normal exactly new_direction off the
-  // held one, the bound Gram-Schmidt applies between boundaries). A finely meshed curved wall (a
-  // circle of 11 or more segments turns at most 32.7 degrees per node) keeps one mean normal, so that
-  // it slides (the normals of a polygon held one by one at each vertex would pin the vertices: no
-  // slip); a sharp edge or corner of the boundary (a box's 90 degrees) holds one normal per face, so
-  // that no fluid passes through either face there (2D corner and 3D vertex: u = 0; 3D edge: u along
-  // the edge). Greedy in facet order, but independent of it at a node whose facet normals all lie within
-  // the feature angle of one another (each running mean is then within it of every facet).
-  constexpr double new_direction = 0.3;
-  constexpr double same_direction = 1 - 2 * new_direction * new_direction;  // cosine of the feature angle
-  // At a periodic seam a node's facets lie on both sides: those of a (non-wall) image go to its source's groups, moved
-  // by the period (a translation: the same normals), so the tied node holds the normal an interior node of the wall
-  // would (SlipSeam.CurvedSlipFloorAcrossAPeriodicSeamPassesNoMass*; before, the source's side only, and the image's
-  // normal, up to 10.6 degrees off on a wavy floor of 16 segments, dropped by Gram-Schmidt below: mass crossed there).
-  const auto grouped_at = [&](int i) {
-    return m.source_of[i] >= 0 && m.kind[i] != Impl::dirichlet ? m.source_of[i] : i;
-  };
-  // Between names, a group within the Gram-Schmidt bound of a sum held from other names at the node (its part off it at
-  // most new_direction: 17.5 degrees) joins that sum, so that names meeting almost flat hold the normal one name over
-  // all of them would (SlipNames.*; before, the first name's normal alone, and mass crossed the others there). A sum so
-  // grown that comes within the bound of another held sum of none of its names joins that one too (four names meeting
-  // at a node, in any order of their names: SlipNames.FourSlipNames*). Sums sharing a name never join (grouping within
-  // a name unchanged), nor do sums further apart (a 90-degree corner: one normal per face). Gram-Schmidt below would
-  // drop any of the joined directions anyway, each lying within 17.5 degrees of one held before it.
-  const double same_between_names = std::sqrt(1 - new_direction * new_direction);  // cosine of 17.5 degrees
-  struct Held {
-    Point sum;               // area-weighted normal sum
-    std::vector<int> names;  // the slip names (their order in conditions_) whose groups it holds
-  };
-  std::vector<std::vector<Held>> normals(n_nodes);  // per node, the held sums
-  std::vector<std::vector<Point>> groups(n_nodes);  // per node, the area-weighted normal sum of each group
-  const auto apart = [](const Held& a, const Held& b) {
-    for (int k : a.names)
-      if (std::find(b.names.begin(), b.names.end(), k) != b.names.end()) return false;
-    return true;
-  };
-  const auto hold = [&](int i, const Point& sum, int name_index) {
-    auto& held = normals[i];
-    const Held g{sum, {name_index}};
-    std::size_t j = 0;
-    while (j < held.size() &&
-           !(apart(held[j], g) && held[j].sum.normalized().dot(sum.normalized()) >= same_between_names))
-      ++j;
-    if (j == held.size()) {
-      held.push_back(g);
-      return;
-    }
-    held[j].sum += sum, held[j].names.push_back(name_index);
-    for (bool joined = true; joined;) {  // the grown sum may now lie within the bound of another one
-      joined = false;
-      for (std::size_t l = 0; l < held.size() && !joined; ++l)
-        if (l != j && apart(held[l], held[j]) &&
-            held[l].sum.normalized().dot(held[j].sum.normalized()) >= same_between_names) {
-          const std::size_t keep = std::min(j, l), gone = std::max(j, l);
-          held[keep].sum += held[gone].sum;
-          held[keep].names.insert(held[keep].names.end(), held[gone].names.begin(), held[gone].names.end());
-          held.erase(held.begin() + static_cast<std::ptrdiff_t>(gone));
-          j = keep, joined = true;
-        }
-    }
-  };
-  int name_index = -1;
-  for (const auto& [name, bc] : conditions_) {
+  for (const auto& [name, bc] : conditions_)
     if (bc.type == BoundaryType::open) m.pressure_fixed = true;
-    if (bc.type != BoundaryType::slip) continue;
-    const auto nodes = mesh.nodes_of(name);
-    ++name_index;
-    for (int i : nodes) groups[grouped_at(i)].clear();
-    for (int f : mesh.facets_of(name)) {
-      double area;
-      const Point n = mesh.facet_normal(f, &area);
-      for (int i : mesh.facets()[f]) {
-        i = grouped_at(i);
-        auto same = std::find_if(groups[i].begin(), groups[i].end(), [&](const Point& sum) {
-          return sum.norm() > 0 && sum.normalized().dot(n) >= same_direction;
-        });
-        if (same == groups[i].end()) same = groups[i].insert(groups[i].end(), Point::Zero());
-        *same += area * n;  // from zero, as one sum per boundary was: unchanged where no edge is sharp
-      }
-    }
-    for (int i : nodes)
-      if (m.kind[i] != Impl::dirichlet && grouped_at(i) == i)
-        for (const Point& sum : groups[i])
-          if (sum.norm() > 0) hold(i, sum, name_index);
-    for (int i : nodes) {  // a source off this name whose image is on it (the seam of a name on the image side only)
-      const int src = grouped_at(i);
-      if (src != i && m.kind[src] != Impl::dirichlet && !std::binary_search(nodes.begin(), nodes.end(), src)) {
-        for (const Point& sum : groups[src])
-          if (sum.norm() > 0) hold(src, sum, name_index);
-        groups[src].clear();  // once, were it the source of several images (a doubly periodic corner)
-      }
-    }
-  }
-  // So a periodic image on a slip boundary (the edge of a periodic face and a slip face) holds no normal and is tied to
-  // its source like a free image, its rows joining the source's, its facets constraining the source: kept as a slip
-  // node of its own, its tangential rows would be half rows with a traction-free face, through which the flow leaves.
-  for (int i = 0; i < n_nodes; ++i) {
-    if (normals[i].empty()) continue;
-    Eigen::Matrix<double, dim, dim> Q;
-    int k = 0;
-    for (const Held& h : normals[i]) {
-      Point n = h.sum.normalized();
-      for (int j = 0; j < k; ++j) n -= Q.col(j).dot(n) * Q.col(j);
-      if (n.norm() > new_direction && k < dim) Q.col(k++) = n.normalized();
-    }
-    m.slip_n_normals[i] = k;
-    // Complete with tangents.
-    for (int axis = 0; axis < dim && k < dim; ++axis) {
-      Point t = Point::Unit(axis);
-      for (int j = 0; j < k; ++j) t -= Q.col(j).dot(t) * Q.col(j);
-      if (t.norm() > 0.3) Q.col(k++) = t.normalized();
-    }
-    m.slip_frame[i] = Q;
-    m.kind[i] = Impl::slip;
+  // Slip: each node's normals and frame (boundary_setup.cpp, slip_frames).
+  {
+    std::vector<char> prescribed(n_nodes);
+    for (int i = 0; i < n_nodes; ++i) prescribed[i] = m.kind[i] == Impl::dirichlet;
+    detail::slip_frames<dim>(mesh, conditions_, m.source_of, prescribed, m.slip_frame, m.slip_n_normals);
+    for (int i = 0; i < n_nodes; ++i)
+      if (m.slip_n_normals[i] > 0) m.kind[i] = Impl::slip;
   }
   // Pressure: an open boundary fixes it; else pin one node and shift to zero mean after the solve.
   m.pressure_pin = 0;
@@ -696,162 +585,28 @@ void Solver<dim>::setup() {
   m.reaction_values.assign(m.reaction_start.back(), 0.0);
   m.reaction_rhs.assign(m.reaction_nodes.size() * dim, 0.0);
   m.reaction_force.assign(m.reaction_nodes.size() * dim, 0.0);
-  // The solid share's facets, each piece of wall once: a facet under two names (a gmsh entity in two physical groups
-  // is listed once per group) counts once at its nodes, as their reactions do (WallPressure.AFacetUnderTwoNames*).
-  // Their nodes are reaction nodes (nodes_of(name) above). A named facet inside the mesh (a baffle, elements on both
-  // sides) has none: p_h and phi_h are continuous across it, its sides' parts cancel, and the grains' pressure force
-  // holds no push from it (WallPressure.AWallInsideTheMesh*).
-  const auto inside = [&](int f) {
-    const auto& fc = mesh.facets()[static_cast<std::size_t>(f)];
-    const int e = mesh.facet_element(f);
-    const auto& s = mesh.simplices()[static_cast<std::size_t>(e)];
-    for (int k = 0; k <= dim; ++k)
-      if (std::find(fc.begin(), fc.end(), s[static_cast<std::size_t>(k)]) == fc.end()) return mesh.neighbour(e, k) >= 0;
-    return false;
-  };
-  // The facets of the conditions `selected` takes, each piece of boundary once (a gmsh entity in two physical groups
-  // is listed once per group), in the order of the names and then of their facets, each with the first condition
-  // that lists it; `again(first, other, facet)` sees every further condition listing a facet. on_boundary: only facets
-  // of the mesh's boundary (no baffles).
-  struct Listed {
-    int facet;
-    const BoundaryCondition<dim>* condition;
-  };
-  const auto facets_once = [&](auto selected, bool on_boundary, auto again) {
-    std::vector<Listed> listed;
-    std::vector<std::pair<std::array<int, dim>, std::size_t>> keyed;  // sorted nodes, position in listed
-    for (const auto& [name, bc] : conditions_)
-      if (selected(bc))
-        for (int f : mesh.facets_of(name))
-          if (!on_boundary || (mesh.facet_element(f) >= 0 && !inside(f))) {
-            auto key = mesh.facets()[static_cast<std::size_t>(f)];
-            std::sort(key.begin(), key.end());
-            keyed.emplace_back(key, listed.size());
-            listed.push_back({f, &bc});
-          }
-    std::sort(keyed.begin(), keyed.end());  // equal keys: the first listed first
-    std::vector<char> keep(listed.size(), 1);
-    for (std::size_t j = 1; j < keyed.size(); ++j)
-      if (keyed[j].first == keyed[j - 1].first) {
-        const std::size_t first = keyed[j - 1].second, other = keyed[j].second;
-        keyed[j].second = first;  // a third name compares with the first too
-        again(*listed[first].condition, *listed[other].condition, listed[other].facet);
-        keep[other] = 0;
-      }
-    std::size_t n = 0;
-    for (std::size_t j = 0; j < keep.size(); ++j)
-      if (keep[j]) listed[n++] = listed[j];
-    listed.resize(n);
-    return listed;
-  };
-  const auto any = [](const BoundaryCondition<dim>&, const BoundaryCondition<dim>&, int) {};
-  const auto name_of = [&](const BoundaryCondition<dim>* bc) {
-    for (const auto& [name, c] : conditions_)
-      if (&c == bc) return name;
-    return std::string();
-  };
-  // An open name and another condition on one facet contradict each other (a prescribed traction, so flow through the
-  // facet, against no penetration or a prescribed velocity): the other won at the nodes (slip, wall and velocity all
-  // come before open), so the outlet a user meant was a closed wall or an inflow, and with slip the open pressure term
-  // <eps p0, w . n> still reached the nodes' tangential rows (zero on a straight wall, not on a curved one). So it is
-  // refused, as two open names that disagree are (SharedFacets.AnOpenAndA*NameOnOneFacetAreRefused*). So are a
-  // velocity and a wall, or two velocities, on one facet: the wall (or the later velocity name) won at the nodes,
-  // silently, and a velocity given as a function (of time, or a Python callable) cannot be compared with the other
-  // one here, so they are refused even where they would agree (SharedFacets.AVelocityAndAWall*). Two walls agree. A
-  // slip and a wall or velocity name on one facet are not refused: the wall or velocity wins there, as at a node, with
-  // no term left over. Names meeting at nodes only (a lid's end on the side walls) keep the priority above.
-  {
-    const auto prescribed = [](const BoundaryCondition<dim>& bc) {
-      return bc.type == BoundaryType::wall || bc.type == BoundaryType::velocity;
-    };
-    // The pair in the message's order (the open one first, else a velocity first), or nullptrs where they agree.
-    const auto clash = [&](const BoundaryCondition<dim>& a, const BoundaryCondition<dim>& b)
-        -> std::pair<const BoundaryCondition<dim>*, const BoundaryCondition<dim>*> {
-      if ((a.type == BoundaryType::open) != (b.type == BoundaryType::open))
-        return a.type == BoundaryType::open ? std::pair{&a, &b} : std::pair{&b, &a};
-      if (&a != &b && prescribed(a) && prescribed(b) &&
-          (a.type == BoundaryType::velocity || b.type == BoundaryType::velocity))
-        return a.type == BoundaryType::velocity ? std::pair{&a, &b} : std::pair{&b, &a};
-      return {nullptr, nullptr};
-    };
-    // The first clash of each kind (0: with an open name, reported first; 1: of two prescribed velocities or a velocity
-    // and a wall), the count of its facets and the first one.
-    const BoundaryCondition<dim>* pairs[2][2] = {{nullptr, nullptr}, {nullptr, nullptr}};
-    int counts[2] = {0, 0}, first_facets[2] = {-1, -1};
-    facets_once([](const BoundaryCondition<dim>&) { return true; }, false,
-                [&](const BoundaryCondition<dim>& a, const BoundaryCondition<dim>& b, int f) {
-                  const auto [one, other_bc] = clash(a, b);
-                  if (!one) return;
-                  const int k = one->type == BoundaryType::open ? 0 : 1;
-                  if (!pairs[k][0]) pairs[k][0] = one, pairs[k][1] = other_bc, first_facets[k] = f;
-                  if (pairs[k][0] == one && pairs[k][1] == other_bc) ++counts[k];
-                });
-    const int k = pairs[0][0] ? 0 : 1;
-    const auto* const* pair = pairs[k];
-    const int shared = counts[k], first_facet = first_facets[k];
-    if (pair[0]) {
-      Point centre = Point::Zero();
-      for (int i : mesh.facets()[static_cast<std::size_t>(first_facet)]) centre += x[static_cast<std::size_t>(i)];
-      centre /= dim;
-      std::string at;
-      for (int d = 0; d < dim; ++d) {
-        char c[32];
-        std::snprintf(c, sizeof c, "%s%g", d ? ", " : "(", centre[d]);
-        at += c;
-      }
-      const auto kind_of = [](BoundaryType t) {
-        return t == BoundaryType::slip ? "slip" : t == BoundaryType::wall ? "wall" : "velocity";
-      };
-      const BoundaryType other = pair[1]->type;
-      const std::string where =
-          " share " + std::to_string(shared) + (shared == 1 ? " facet" : " facets") + ", the first at " + at + "): ";
-      const std::string hint =
-          "take the shared facets out of one of the two physical groups, so that each facet has one condition: in "
-          "gmsh, put each curve or surface in one group" +
-          std::string(other == BoundaryType::wall
-                          ? "; a group without a condition in [[fluid.boundaries]] is a no-slip wall"
-                          : "");
-      if (pair[0]->type == BoundaryType::open) {
-        char p0[48];
-        std::snprintf(p0, sizeof p0, " (pressure %g Pa)", pair[0]->pressure);
-        const std::string why =
-            other == BoundaryType::slip ? "a slip facet does not; slip would win there, closing the outlet"
-            : other == BoundaryType::wall
-                ? "a no-slip wall holds it at rest; the wall would win there, closing the outlet"
-                : "a velocity facet prescribes the velocity; the prescribed velocity would win there";
-        throw Error("the open boundary \"" + name_of(pair[0]) + "\"" + p0 + " and the " + kind_of(other) +
-                        " boundary \"" + name_of(pair[1]) + "\"" + where + "an open facet lets the fluid through, " +
-                        why,
-                    "fluid::Solver boundary conditions", hint);
-      }
-      // A velocity and a wall or another velocity: the wall wins at the nodes, or of two velocities the later name
-      // (conditions_ is ordered by name, the later one assigned last).
-      const std::string why =
-          other == BoundaryType::wall
-              ? "a velocity facet prescribes the velocity, a no-slip wall u = 0; the wall would win there"
-              : "each prescribes the velocity there, and they cannot be compared before the run (a function of "
-                "position and time); \"" +
-                    std::max(name_of(pair[0]), name_of(pair[1])) + "\" would win there";
-      throw Error("the velocity boundary \"" + name_of(pair[0]) + "\" and the " + kind_of(other) + " boundary \"" +
-                      name_of(pair[1]) + "\"" + where + why,
-                  "fluid::Solver boundary conditions", hint);
-    }
-  }
-  const auto facet_indices = [](const std::vector<Listed>& listed) {
+  // Two conditions on one facet that contradict each other are refused (boundary_setup.cpp, check_facet_clashes).
+  detail::check_facet_clashes<dim>(mesh, conditions_);
+  const auto facet_indices = [](const std::vector<detail::ListedFacet<dim>>& listed) {
     std::vector<int> facets;
     for (const auto& l : listed) facets.push_back(l.facet);
     std::sort(facets.begin(), facets.end());
     return facets;
   };
-  m.solid_pressure_facets = facet_indices(
-      facets_once([](const BoundaryCondition<dim>& bc) { return bc.type != BoundaryType::open; }, true, any));
-  m.slip_facets = facet_indices(
-      facets_once([](const BoundaryCondition<dim>& bc) { return bc.type == BoundaryType::slip; }, true, any));
+  // The solid share's facets, each piece of wall once: a facet under two names (a gmsh entity in two physical groups
+  // is listed once per group) counts once at its nodes, as their reactions do (WallPressure.AFacetUnderTwoNames*).
+  // Their nodes are reaction nodes (nodes_of(name) above). A named facet inside the mesh (a baffle, elements on both
+  // sides) has none: p_h and phi_h are continuous across it, its sides' parts cancel, and the grains' pressure force
+  // holds no push from it (WallPressure.AWallInsideTheMesh*). The facets each once: detail::facets_once.
+  m.solid_pressure_facets = facet_indices(detail::facets_once<dim>(
+      mesh, conditions_, [](const BoundaryCondition<dim>& bc) { return bc.type != BoundaryType::open; }, true, {}));
+  m.slip_facets = facet_indices(detail::facets_once<dim>(
+      mesh, conditions_, [](const BoundaryCondition<dim>& bc) { return bc.type == BoundaryType::slip; }, true, {}));
   // The open facets, in the order of the names and then of the facets (the sums' order, so a run with no shared facet
   // is unchanged). A facet under two open names takes the first's condition, which must equal the other's
   // (OpenBoundary.AFacetUnderTwoOpenNames*; before, its traction and backflow term counted twice).
-  const auto open = facets_once(
-      [](const BoundaryCondition<dim>& bc) { return bc.type == BoundaryType::open; }, false,
+  const auto open = detail::facets_once<dim>(
+      mesh, conditions_, [](const BoundaryCondition<dim>& bc) { return bc.type == BoundaryType::open; }, false,
       [&](const BoundaryCondition<dim>& a, const BoundaryCondition<dim>& b, int) {
         if (a.pressure == b.pressure && a.backflow == b.backflow) return;
         std::string which;  // each name with its condition (%g: a small pressure or a backflow factor as given)
