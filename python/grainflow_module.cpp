@@ -590,7 +590,12 @@ void bind_fluid_solver(py::module_& m, const char* name) {
       .def(
           "set_velocity",
           [](Solver& s, const std::string& boundary, const py::object& value) {
-            s.set_velocity(boundary, vector_function_of<dim>(value, "velocity of boundary " + boundary));
+            if (py::isinstance<py::function>(value)) {
+              s.set_velocity(boundary, vector_function_of<dim>(value, "velocity of boundary " + boundary));
+            } else {  // numbers: a constant (the constant zero agrees with a wall on a shared facet)
+              const std::string what = "velocity of boundary " + boundary;
+              s.set_velocity(boundary, to_vec<dim>(value.cast<std::vector<double>>(), what.c_str()));
+            }
           },
           py::arg("name"), py::arg("velocity"),
           "Prescribed velocity on `name`: dim numbers, or a callable f(x, t) of the node position (a NumPy "

@@ -1,6 +1,7 @@
 gf_add_test(fluid_tests SOURCES test_fluid.cpp LIBS grainflow::fluid)
 gf_add_test(fluid_backflow_tests SOURCES test_backflow.cpp LIBS grainflow::fluid)
 gf_add_test(fluid_two_names_tests SOURCES test_two_names.cpp LIBS grainflow::fluid)
+gf_add_test(fluid_boundary_setup_tests SOURCES test_boundary_setup.cpp LIBS grainflow::fluid grainflow::sim)
 gf_add_test(fluid_slip_corner_tests SOURCES test_slip_corners.cpp LIBS grainflow::fluid)
 gf_add_test(fluid_seam_and_shared_facets_tests SOURCES test_seam_and_shared_facets.cpp LIBS grainflow::fluid)
 gf_add_test(fluid_slip_names_and_prescribed_facets_tests SOURCES test_slip_names_and_prescribed_facets.cpp

@@ -66,11 +66,16 @@ void check_facet_clashes(const mesh::Mesh<dim>& mesh, const Conditions<dim>& con
   // refused, as two open names that disagree are (SharedFacets.AnOpenAndA*NameOnOneFacetAreRefused*). So are a
   // velocity and a wall, or two velocities, on one facet: the wall (or the later velocity name) won at the nodes,
   // silently, and a velocity given as a function (of time, or a Python callable) cannot be compared with the other
-  // one here, so they are refused even where they would agree (SharedFacets.AVelocityAndAWall*). Two walls agree. A
+  // one here, so they are refused even where they would agree (SharedFacets.AVelocityAndAWall*). Two walls agree, and
+  // so do a wall and a velocity set as the constant zero, or two such velocities: u = 0 either way, at every node of
+  // the facet, whichever wins there (BoundarySetup.AZeroVelocityOnAWallsFacet*; before 2026-12-16 refused). A
   // slip and a wall or velocity name on one facet are not refused: the wall or velocity wins there, as at a node, with
   // no term left over. Names meeting at nodes only (a lid's end on the side walls) keep the priority above.
   const auto prescribed = [](const BoundaryCondition<dim>& bc) {
     return bc.type == BoundaryType::wall || bc.type == BoundaryType::velocity;
+  };
+  const auto at_rest = [](const BoundaryCondition<dim>& bc) {  // u = 0, known before the run
+    return bc.type == BoundaryType::wall || (bc.type == BoundaryType::velocity && bc.zero_velocity);
   };
   // The pair in the message's order (the open one first, else a velocity first), or nullptrs where they agree.
   const auto clash =
@@ -79,7 +84,7 @@ void check_facet_clashes(const mesh::Mesh<dim>& mesh, const Conditions<dim>& con
     if ((a.type == BoundaryType::open) != (b.type == BoundaryType::open))
       return a.type == BoundaryType::open ? std::pair{&a, &b} : std::pair{&b, &a};
     if (&a != &b && prescribed(a) && prescribed(b) &&
-        (a.type == BoundaryType::velocity || b.type == BoundaryType::velocity))
+        (a.type == BoundaryType::velocity || b.type == BoundaryType::velocity) && !(at_rest(a) && at_rest(b)))
       return a.type == BoundaryType::velocity ? std::pair{&a, &b} : std::pair{&b, &a};
     return {nullptr, nullptr};
   };
@@ -138,7 +143,8 @@ void check_facet_clashes(const mesh::Mesh<dim>& mesh, const Conditions<dim>& con
     // (conditions is ordered by name, the later one assigned last).
     const std::string why =
         other == BoundaryType::wall
-            ? "a velocity facet prescribes the velocity, a no-slip wall u = 0; the wall would win there"
+            ? "a velocity facet prescribes the velocity, a no-slip wall u = 0; the wall would win there (only a "
+              "velocity of the constant zero agrees with a wall)"
             : "each prescribes the velocity there, and they cannot be compared before the run (a function of "
               "position and time); \"" +
                   std::max(name_of(pair[0]), name_of(pair[1])) + "\" would win there";

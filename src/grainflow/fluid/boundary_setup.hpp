@@ -32,8 +32,9 @@ std::vector<ListedFacet<dim>> facets_once(
     const std::function<void(const BoundaryCondition<dim>&, const BoundaryCondition<dim>&, int)>& again);
 
 // Throws grainflow::Error where two conditions on one facet contradict each other: an open name and any other
-// condition, or a velocity and a wall or another velocity. The message names the first such pair (a clash with an
-// open name first), the number of facets they share and where the first is.
+// condition, or a velocity and a wall or another velocity, except where both hold u = 0 before the run (a wall, a
+// velocity set as the constant zero: BoundaryCondition::zero_velocity). The message names the first such pair (a
+// clash with an open name first), the number of facets they share and where the first is.
 template <int dim>
 void check_facet_clashes(const mesh::Mesh<dim>& mesh, const Conditions<dim>& conditions);
 

@@ -163,6 +163,7 @@ void Solver<dim>::set_slip(const std::string& name) {
 template <int dim>
 void Solver<dim>::set_velocity(const std::string& name, const Point& u) {
   set_velocity(name, [u](const Point&, double) { return u; });
+  conditions_[name].zero_velocity = (u.array() == 0.0).all();  // a wall agrees with it (check_facet_clashes)
 }
 
 template <int dim>

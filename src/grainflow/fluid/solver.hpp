@@ -83,6 +83,9 @@ struct BoundaryCondition {
   std::function<Vec<dim>(const Vec<dim>& x, double t)> velocity;  // type velocity
   double pressure = 0.0;                                          // type open [Pa]
   double backflow = 1.0;  // type open: beta of the backflow stabilisation (0: none)
+  // type velocity: set as the constant zero (set_velocity with a Point of zeros), which agrees with a wall's u = 0
+  // where the two share a facet; a function, even one that returns zero, is not compared.
+  bool zero_velocity = false;
 };
 
 // Monitors of the last step (or steady solve).
@@ -112,7 +115,9 @@ class Solver {
   Solver& operator=(const Solver&) = delete;
 
   // Boundary conditions by physical name (an unknown name is an error listing the known ones).
-  // Where boundaries meet at a node, wall and velocity win over slip, slip over open (open + other on a facet: error).
+  // Where boundaries meet at a node, wall and velocity win over slip, slip over open. On one facet, open and another
+  // condition, or a velocity and a wall or another velocity, are an error at setup, except a velocity set as the
+  // constant zero with a wall or another such velocity (they agree).
   void set_wall(const std::string& name);
   void set_slip(const std::string& name);
   void set_velocity(const std::string& name, const Point& u);

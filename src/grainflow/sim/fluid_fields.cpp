@@ -101,6 +101,16 @@ std::function<Vec<dim>(const Vec<dim>&, double)> FluidFields<dim>::boundary_velo
 }
 
 template <int dim>
+bool FluidFields<dim>::boundary_velocity_is_zero(std::size_t i) const {
+  const VectorExpression& u = *boundary_velocities_[i];
+  if (u.empty() || !u.is_constant()) return false;
+  const Point x = Point::Zero();
+  Point value;
+  u.evaluate(x.data(), 0.0, value.data());
+  return (value.array() == 0.0).all();
+}
+
+template <int dim>
 bool FluidFields<dim>::has_initial_velocity() const {
   return !initial_velocity_->empty();
 }

@@ -41,6 +41,9 @@ class FluidFields {
   // shape and the ramp factor. Evaluated by the solver, one thread at a time.
   std::function<Point(const Point&, double)> boundary_velocity(std::size_t i,
                                                                std::function<double(const Point&)> shape) const;
+  // Whether entry i's velocity is the constant zero (numbers, or expressions of neither position nor time, all 0):
+  // set as such, it agrees with a wall on a shared facet (fluid::Solver::set_velocity, docs/fluid.md).
+  bool boundary_velocity_is_zero(std::size_t i) const;
   // fluid.initial_velocity at x (t = 0); zero when the key is empty.
   std::function<Point(const Point&)> initial_velocity() const;
   bool has_initial_velocity() const;

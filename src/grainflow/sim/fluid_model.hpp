@@ -168,6 +168,8 @@ class FluidModel {
           if (!mesh_.has_physical_name(b.image)) mesh_.physical_tag(b.image);
           named.insert(b.image);
           s.set_periodic(b.name, b.image, vec_of<dim>(b.offset));
+        } else if (fields_->boundary_velocity_is_zero(i)) {  // velocity 0: may share a wall's facets
+          s.set_velocity(b.name, Point(Point::Zero()));
         } else {  // velocity
           std::function<double(const Point&)> shape = [](const Point&) { return 1.0; };
           if (b.profile == "parabolic") shape = parabolic_profile(b.name);

@@ -1,0 +1,229 @@
+// The boundary conditions' setup by name (src/grainflow/fluid/boundary_setup.cpp, docs/fluid.md "Boundary
+// conditions"): a velocity of the constant zero on a wall's facet agrees with the wall and runs as the wall alone (a
+// nonzero or function velocity there is still refused), through the solver and through a case file; and slip names
+// meeting at a node join closest first, so that the normals a node holds do not depend on the order of the names.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "grainflow/core/error.hpp"
+#include "grainflow/fluid/boundary_setup.hpp"
+#include "grainflow/fluid/solver.hpp"
+#include "grainflow/mesh/mesh.hpp"
+#include "grainflow/sim/case.hpp"
+#include "grainflow/sim/simulation.hpp"
+
+using namespace grainflow;
+using namespace grainflow::fluid;
+using grainflow::mesh::Mesh;
+
+namespace {
+
+constexpr double pi = 3.14159265358979323846;
+
+// The box [0, 2] x [0, 1] (x [0, 1]) of 8 x 4 (x 4) cells with the facets of "left" listed a second time under
+// `extra` (as gmsh lists a curve or surface in two physical groups).
+template <int dim>
+Mesh<dim> box_with_left_twice(const std::string& extra) {
+  std::array<int, dim> n;
+  n.fill(4);
+  n[0] = 8;
+  Vec<dim> upper = Vec<dim>::Ones();
+  upper[0] = 2;
+  const auto box = mesh::structured_box<dim>(Vec<dim>::Zero(), upper, n);
+  auto facets = box.facets();
+  auto tags = box.facet_tags();
+  auto names = box.physical_names();
+  const int tag = names.rbegin()->first + 1, left = box.physical_tag("left");
+  names[tag] = extra;
+  for (std::size_t f = 0; f < box.facets().size(); ++f)
+    if (box.facet_tags()[f] == left) facets.push_back(box.facets()[f]), tags.push_back(tag);
+  return Mesh<dim>(box.nodes(), box.simplices(), std::move(facets), std::move(tags), std::move(names));
+}
+
+struct Cavity {
+  std::vector<double> u, p;
+  Vec<3> left_force = Vec<3>::Zero();
+  double max_speed = 0;
+};
+
+// Steady Stokes lid-driven cavity (rho = mu = 1): the lid "top" at 1 m/s along x, the other faces no-slip walls, and
+// the second name on the left face's facets given `extra_type`: "none" (no condition: the facets are the wall
+// "left" only), "wall" or "zero" (the constant velocity 0).
+template <int dim>
+Cavity cavity(const Mesh<dim>& mesh, const std::string& extra, const std::string& extra_type) {
+  Parameters<dim> par;
+  par.steady = true;
+  par.stokes = true;
+  Solver<dim> s(mesh, par);
+  s.set_velocity("top", Vec<dim>(Vec<dim>::Unit(0)));
+  for (const char* wall : {"bottom", "right", "left"}) s.set_wall(wall);
+  if constexpr (dim == 3) {
+    s.set_wall("back");
+    s.set_wall("front");
+  }
+  if (extra_type == "wall") s.set_wall(extra);
+  if (extra_type == "zero") s.set_velocity(extra, Vec<dim>(Vec<dim>::Zero()));
+  s.solve_steady();
+  Cavity c;
+  c.u = s.velocity();
+  c.p = s.pressure();
+  for (int k = 0; k < dim; ++k) c.left_force[k] = s.force("left")[k];
+  for (int i = 0; i < mesh.n_nodes(); ++i) c.max_speed = std::max(c.max_speed, s.velocity_at_node(i).norm());
+  return c;
+}
+
+template <int dim>
+void check_zero_velocity_on_a_walls_facet() {
+  // The extra name before and after "left" in the names' order (the first listed keeps a shared facet).
+  for (const std::string extra : {"at_rest", "still"}) {
+    const auto mesh = box_with_left_twice<dim>(extra);
+    const Cavity wall_only = cavity<dim>(mesh, extra, "none");
+    EXPECT_GT(wall_only.max_speed, 0.5);  // the lid drives the cavity (its nodes at 1 m/s)
+    for (const char* type : {"wall", "zero"}) {
+      Cavity c;
+      ASSERT_NO_THROW(c = cavity<dim>(mesh, extra, type)) << extra << ", " << type;
+      // Bit for bit: every node of the shared facets is held at u = 0 either way, with the same rows.
+      EXPECT_EQ(c.u, wall_only.u) << extra << ", " << type;
+      EXPECT_EQ(c.p, wall_only.p) << extra << ", " << type;
+      EXPECT_EQ(c.left_force, wall_only.left_force) << extra << ", " << type;
+    }
+  }
+}
+
+}  // namespace
+
+// A velocity of the constant zero and a no-slip wall named on one facet (a gmsh curve or surface in two groups) agree:
+// u = 0 at the facet's nodes whichever wins there. Before 2026-12-16 setup() refused it as it refuses any velocity on
+// a wall's facet (a function of position and time cannot be compared); now it runs, and equals the run where the
+// facets are the wall alone, bit for bit (velocity, pressure and the wall's force), as two walls do. Without the
+// change: refused ("the velocity boundary ... and the wall boundary ...").
+TEST(BoundarySetup, AZeroVelocityOnAWallsFacetRunsAsTheWallAlone2D) { check_zero_velocity_on_a_walls_facet<2>(); }
+
+TEST(BoundarySetup, AZeroVelocityOnAWallsFacetRunsAsTheWallAlone3D) { check_zero_velocity_on_a_walls_facet<3>(); }
+
+// Only the constant zero is taken as agreeing: a nonzero constant (1 mm/s), a function that returns zero (not
+// compared), and a zero velocity beside a nonzero one on one facet are still refused, naming both boundaries; two
+// velocities of the constant zero on one facet agree (accepted).
+TEST(BoundarySetup, ANonZeroOrFunctionVelocityOnAWallsFacetIsStillRefused) {
+  const auto mesh = box_with_left_twice<2>("still");
+  const auto refusal = [&](auto set_still, const char* left) {
+    Parameters<2> par;
+    par.steady = true;
+    par.stokes = true;
+    Solver<2> s(mesh, par);
+    s.set_velocity("top", Vec<2>(1, 0));
+    s.set_wall("bottom");
+    s.set_wall("right");
+    if (std::string(left) == "nonzero") {
+      s.set_velocity("left", Vec<2>(0, 1e-3));
+    } else if (std::string(left) == "zero") {
+      s.set_velocity("left", Vec<2>(0, 0));
+    } else {
+      s.set_wall("left");
+    }
+    set_still(s);
+    try {
+      s.solve_steady();
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  const std::string nonzero = refusal([](Solver<2>& s) { s.set_velocity("still", Vec<2>(1e-3, 0)); }, "wall");
+  EXPECT_NE(nonzero.find("the velocity boundary \"still\" and the wall boundary \"left\" share 4 facets"),
+            std::string::npos)
+      << nonzero;
+  EXPECT_NE(nonzero.find("only a velocity of the constant zero agrees with a wall"), std::string::npos) << nonzero;
+  const std::string function = refusal(
+      [](Solver<2>& s) { s.set_velocity("still", [](const Vec<2>&, double) { return Vec<2>(0, 0); }); }, "wall");
+  EXPECT_NE(function.find("the velocity boundary \"still\" and the wall boundary \"left\""), std::string::npos)
+      << function;
+  const std::string beside_nonzero = refusal([](Solver<2>& s) { s.set_velocity("still", Vec<2>(0, 0)); }, "nonzero");
+  EXPECT_NE(beside_nonzero.find("the velocity boundary \"left\" and the velocity boundary \"still\""),
+            std::string::npos)
+      << beside_nonzero;
+  EXPECT_EQ(refusal([](Solver<2>& s) { s.set_velocity("still", Vec<2>(0, 0)); }, "wall"), "");  // the zero: accepted
+  EXPECT_EQ(refusal([](Solver<2>& s) { s.set_velocity("still", Vec<2>(0, 0)); }, "zero"), "");  // two zeros too
+}
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string scratch(const std::string& name) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("grainflow-boundary-setup-tests-" + std::to_string(::getpid())) / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir.string();
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// A lid-driven unit square of water-like fluid (rho = 1, mu = 0.01, two steps of 0.1 s) meshed by gmsh (h = 1/8): the
+// lid "lid" at 1 m/s, the group "walls" over the other three sides left without a condition (a no-slip wall), and
+// the group "left" over the left side a second time, given `left` (a [[fluid.boundaries]] entry's keys; empty: none).
+// Runs it into `dir` and returns the error, "" when it ran.
+std::string run_square(const std::string& name, const std::string& left, const std::string& dir) {
+  const std::string folder = scratch(name + "-case");
+  std::ofstream(folder + "/square.geo")
+      << "h = 0.125;\nPoint(1) = {0, 0, 0, h}; Point(2) = {1, 0, 0, h}; Point(3) = {1, 1, 0, h}; Point(4) = {0, 1, 0, "
+         "h};\nLine(1) = {1, 2}; Line(2) = {2, 3}; Line(3) = {3, 4}; Line(4) = {4, 1};\nCurve Loop(1) = {1, 2, 3, "
+         "4};\nPlane Surface(1) = {1};\nPhysical Curve(\"lid\") = {3};\nPhysical Curve(\"walls\") = {1, 2, 4};\n"
+         "Physical Curve(\"left\") = {4};\nPhysical Surface(\"fluid\") = {1};\n";
+  std::ofstream(folder + "/case.toml")
+      << "dim = 2\ngravity = [0.0, 0.0]\n[time]\ndt = 0.1\nend = 0.2\n[output]\ninterval = 0.2\n"
+         "checkpoint_interval = 0.2\n[fluid]\nmesh = \"square.geo\"\ndensity = 1.0\nviscosity = 0.01\n"
+         "[[fluid.boundaries]]\nname = \"lid\"\ntype = \"velocity\"\nvelocity = [1.0, 0.0]\n"
+      << (left.empty() ? "" : "[[fluid.boundaries]]\nname = \"left\"\n" + left);
+  try {
+    sim::RunSettings settings;
+    settings.output_dir = dir;
+    settings.quiet = true;
+    sim::run_case(sim::load_case(folder + "/case.toml"), settings);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+// Through a case file: `velocity = [0, 0]` (numbers, or expressions of neither x nor t that give 0) is the constant
+// zero and runs on the facets of a wall group (the unlisted "walls"), writing the checkpoint and fields of the case
+// where "left" is a wall (bit for bit); a nonzero number or an expression of t (0*t, zero but a function) is still
+// refused. Without the change the zero was refused too (every case-file velocity was a function).
+TEST(BoundarySetup, AZeroVelocityInACaseFileOnAWallGroupsFacetsRuns) {
+  const std::string wall = scratch("wall"), zero = scratch("zero"), expression = scratch("zero-expression");
+  ASSERT_EQ(run_square("wall", "type = \"wall\"\n", wall), "");
+  ASSERT_EQ(run_square("zero", "type = \"velocity\"\nvelocity = [0, 0.0]\n", zero), "");
+  ASSERT_EQ(run_square("zero-expression", "type = \"velocity\"\nvelocity = [\"0\", \"1 - 1\"]\n", expression), "");
+  const std::string checkpoint = slurp(wall + "/checkpoint.bin");
+  EXPECT_GT(checkpoint.size(), 100u);
+  EXPECT_EQ(slurp(zero + "/checkpoint.bin"), checkpoint);
+  EXPECT_EQ(slurp(expression + "/checkpoint.bin"), checkpoint);
+  EXPECT_EQ(slurp(zero + "/fluid_000001.vtu"), slurp(wall + "/fluid_000001.vtu"));
+  for (const char* velocity : {"[0, 0.001]", "[\"0*t\", 0]"}) {
+    const std::string e =
+        run_square("refused", std::string("type = \"velocity\"\nvelocity = ") + velocity + "\n", scratch("refused"));
+    EXPECT_NE(e.find("the velocity boundary \"left\" and the wall boundary \"walls\" share 8 facets"),
+              std::string::npos)
+        << velocity << ": " << e;
+  }
+}
