@@ -227,3 +227,119 @@ TEST(BoundarySetup, AZeroVelocityInACaseFileOnAWallGroupsFacetsRuns) {
         << velocity << ": " << e;
   }
 }
+
+namespace {
+
+Vec<3> tilted(double degrees, double azimuth) {  // the unit vector `degrees` off +z towards the azimuth
+  const double t = degrees * pi / 180, a = azimuth * pi / 180;
+  return {std::sin(t) * std::cos(a), std::sin(t) * std::sin(a), std::cos(t)};
+}
+
+double degrees_between(const Vec<3>& a, const Vec<3>& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180 / pi;
+}
+
+// Three slip normals at a node: B (+z) within 17.5 degrees of A (17 degrees off B, azimuth 0) and of C (15.5
+// degrees, azimuth 110), nearer C; A and C 26.5 degrees apart. The nearer pair is B and C; B + C stays 21 degrees off
+// A, A + B would stay 20.2 degrees off C (both beyond the bound: two sums either way, different ones).
+const Vec<3> normal_a = tilted(17, 0), normal_b = tilted(0, 0), normal_c = tilted(15.5, 110);
+
+// A fan of six tetrahedra round the apex (0, 0, 0) on the bottom node (0, 0, -1): ring node j at azimuth 60 j,
+// radius 1, on the plane through the apex of normal A (j = 0, 1), B (2, 3) or C (4, 5). The top faces (apex, ring j,
+// ring j + 1) of j = 0, 2, 4 lie in those planes and are named names[0], names[1], names[2]; the other faces are
+// "rest".
+Mesh<3> fan(const std::array<std::string, 3>& names) {
+  const std::array<Vec<3>, 3> planes = {normal_a, normal_b, normal_c};
+  std::vector<Vec<3>> x = {Vec<3>::Zero()};
+  for (int j = 0; j < 6; ++j) {
+    const Vec<3>& n = planes[static_cast<std::size_t>(j / 2)];
+    const double c = std::cos(pi * j / 3), s = std::sin(pi * j / 3);
+    x.push_back({c, s, -(n[0] * c + n[1] * s) / n[2]});
+  }
+  x.push_back({0, 0, -1});
+  std::vector<std::array<int, 4>> simplices;
+  std::vector<std::array<int, 3>> facets;
+  std::vector<int> tags;
+  for (int j = 0; j < 6; ++j) {
+    const int a = 1 + j, b = 1 + (j + 1) % 6;
+    simplices.push_back({0, a, b, 7});
+    facets.push_back({0, a, b});
+    tags.push_back(j % 2 == 0 ? 1 + j / 2 : 4);
+    facets.push_back({a, b, 7});
+    tags.push_back(4);
+  }
+  std::map<int, std::string> physical = {{1, names[0]}, {2, names[1]}, {3, names[2]}, {4, "rest"}};
+  return Mesh<3>(x, simplices, facets, tags, physical);
+}
+
+}  // namespace
+
+// merge_slip_normals on its own: the three groups above, one per name, in each of the 6 orders of the names. The node
+// holds two sums, A alone and B + C (the nearest pair), whatever the order: sum B + C to round-off (1e-15 relative:
+// two unit vectors added in either order). Measured: every order A and B + C. Before 2026-12-16 (a group joining the
+// first sum held within 17.5 degrees, a grown sum then the first other within it) the 3 orders where A's name comes
+// before C's held A + B and C: B joined, or was joined by, whichever of A and C came first, not the nearer.
+TEST(BoundarySetup, ANameBetweenTwoOthersJoinsTheNearerInAnyOrder) {
+  EXPECT_LT(degrees_between(normal_a, normal_b), 17.5);
+  EXPECT_LT(degrees_between(normal_c, normal_b), degrees_between(normal_a, normal_b));
+  EXPECT_GT(degrees_between(normal_a, normal_c), 17.5);
+  EXPECT_GT(degrees_between(normal_a, normal_b + normal_c), 17.5);
+  EXPECT_GT(degrees_between(normal_a + normal_b, normal_c), 17.5);
+  std::array<int, 3> order = {0, 1, 2};  // order[k]: the name (its position in the names' order) of group k (A, B, C)
+  int orders = 0;
+  do {
+    std::vector<detail::HeldNormal<3>> groups(3);
+    const std::array<Vec<3>, 3> normals = {normal_a, normal_b, normal_c};
+    for (int g = 0; g < 3; ++g) groups[static_cast<std::size_t>(order[g])] = {normals[g], {order[g]}};
+    const auto held = detail::merge_slip_normals<3>(groups);
+    ASSERT_EQ(held.size(), 2u);
+    for (const auto& h : held) {
+      auto names = h.names;
+      std::sort(names.begin(), names.end());
+      if (names.size() == 1) {
+        EXPECT_EQ(names[0], order[0]) << "A alone, order " << order[0] << order[1] << order[2];
+        EXPECT_EQ(h.sum, normal_a);
+      } else {
+        std::vector<int> bc = {order[1], order[2]};
+        std::sort(bc.begin(), bc.end());
+        EXPECT_EQ(names, bc) << "B with C, order " << order[0] << order[1] << order[2];
+        EXPECT_LT((h.sum - (normal_b + normal_c)).norm(), 1e-15 * (normal_b + normal_c).norm());
+      }
+    }
+    ++orders;
+  } while (std::next_permutation(order.begin(), order.end()));
+  EXPECT_EQ(orders, 6);
+}
+
+// The same through the solver: the fan's apex, on the three slip names A, B, C, holds two normals (a 3D node: u along
+// one tangent t), and t must be the same line whatever the names are called (their order is the names'): t along
+// A x (B + C) (area-weighted facet normals), |t . that| within 1e-12 of 1 (round-off of the normalisations). Measured:
+// every order 0.000 degrees off. With the first-match merge (before 2026-12-16), the names a b c, a c b and b a c for
+// A B C (A's before C's) held A + B and C instead: t 26.0 degrees off, so renaming the faces moved the direction the
+// fluid may slide along at the node.
+TEST(BoundarySetup, ANameBetweenTwoOthersJoinsTheNearerInAnyOrder3DMesh) {
+  std::array<std::string, 3> names = {"a", "b", "c"};
+  int orders = 0;
+  do {
+    const Mesh<3> mesh = fan(names);
+    Solver<3> s(mesh, Parameters<3>{});
+    for (const auto& n : names) s.set_slip(n);
+    s.setup();
+    std::array<Vec<3>, 3> area_normals;  // A, B, C: area-weighted, as the merge sums them
+    for (int k = 0; k < 3; ++k) {
+      const int f = mesh.facets_of(names[static_cast<std::size_t>(k)])[0];
+      double area;
+      area_normals[static_cast<std::size_t>(k)] = mesh.facet_normal(f, &area);
+      area_normals[static_cast<std::size_t>(k)] *= area;
+    }
+    const Vec<3> expected = area_normals[0].cross(area_normals[1] + area_normals[2]).normalized();
+    Eigen::Matrix3d frame;
+    ASSERT_EQ(s.velocity_constraint(0, frame), 2) << names[0] << names[1] << names[2];
+    const double alignment = std::abs(frame.col(2).dot(expected));
+    std::printf("  names %s %s %s for A B C: tangent %.3f degrees off A x (B + C)\n", names[0].c_str(),
+                names[1].c_str(), names[2].c_str(), std::acos(std::min(1.0, alignment)) * 180 / pi);
+    EXPECT_GT(alignment, 1 - 1e-12) << names[0] << names[1] << names[2];
+    ++orders;
+  } while (std::next_permutation(names.begin(), names.end()));
+  EXPECT_EQ(orders, 6);
+}

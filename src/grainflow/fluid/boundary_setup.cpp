@@ -164,13 +164,20 @@ const double same_between_names = std::sqrt(1 - new_direction * new_direction);
 
 }  // namespace
 
-// Between names, a group within the Gram-Schmidt bound of a sum held from other names at the node (its part off it at
-// most new_direction: 17.5 degrees) joins that sum, so that names meeting almost flat hold the normal one name over
-// all of them would (SlipNames.*; before, the first name's normal alone, and mass crossed the others there). A sum so
-// grown that comes within the bound of another held sum of none of its names joins that one too (four names meeting
-// at a node, in any order of their names: SlipNames.FourSlipNames*). Sums sharing a name never join (grouping within
-// a name unchanged), nor do sums further apart (a 90-degree corner: one normal per face). Gram-Schmidt (slip_frames)
-// would drop any of the joined directions anyway, each lying within 17.5 degrees of one held before it.
+// Between names, groups within the Gram-Schmidt bound of each other (the part of one off the other at most
+// new_direction: 17.5 degrees) join into one sum, so that names meeting almost flat hold the normal one name over all
+// of them would (SlipNames.*; before 2026-12-16, the first name's normal alone, and mass crossed the others there).
+// Closest first: of all the pairs of sums that share no name, the two whose directions are closest join, and the
+// joined sum is compared again with the others, until no two are within the bound (agglomerative clustering). So the
+// result does not depend on the order of the names: before, a group joined the first sum held within the bound (then
+// a grown sum the first other within it), and a name within 17.5 degrees of two others that are further apart joined
+// the one whose name came first, not the nearer one: renaming the groups moved the constrained plane at a 3D node
+// (BoundarySetup.ANameBetweenTwoOthersJoinsTheNearerInAnyOrder*). Four names meeting at a node join into one sum in
+// any order (SlipNames.FourSlipNames*). Sums sharing a name never join (the grouping within a name, by the feature
+// angle, is kept), nor do sums further apart (a 90-degree corner: one normal per face). A joined sum adds its groups'
+// sums in the order of the groups, and the sums are listed in the order of their first group, so that two names that
+// join give the sum, and Gram-Schmidt the frame, of before bit for bit. Gram-Schmidt (slip_frames) would drop any of
+// the joined directions anyway, each lying within 17.5 degrees of one held.
 template <int dim>
 std::vector<HeldNormal<dim>> merge_slip_normals(const std::vector<HeldNormal<dim>>& groups) {
   const auto apart = [](const HeldNormal<dim>& a, const HeldNormal<dim>& b) {
@@ -178,33 +185,29 @@ std::vector<HeldNormal<dim>> merge_slip_normals(const std::vector<HeldNormal<dim
       if (std::find(b.names.begin(), b.names.end(), k) != b.names.end()) return false;
     return true;
   };
-  std::vector<HeldNormal<dim>> held;
-  for (const HeldNormal<dim>& g : groups) {
-    const Vec<dim>& sum = g.sum;
-    std::size_t j = 0;
-    while (j < held.size() &&
-           !(apart(held[j], g) && held[j].sum.normalized().dot(sum.normalized()) >= same_between_names))
-      ++j;
-    if (j == held.size()) {
-      held.push_back(g);
-      continue;
-    }
-    held[j].sum += sum;
-    held[j].names.insert(held[j].names.end(), g.names.begin(), g.names.end());
-    for (bool joined = true; joined;) {  // the grown sum may now lie within the bound of another one
-      joined = false;
-      for (std::size_t l = 0; l < held.size() && !joined; ++l)
-        if (l != j && apart(held[l], held[j]) &&
-            held[l].sum.normalized().dot(held[j].sum.normalized()) >= same_between_names) {
-          const std::size_t keep = std::min(j, l), gone = std::max(j, l);
-          held[keep].sum += held[gone].sum;
-          held[keep].names.insert(held[keep].names.end(), held[gone].names.begin(), held[gone].names.end());
-          held.erase(held.begin() + static_cast<std::ptrdiff_t>(gone));
-          j = keep, joined = true;
-        }
-    }
+  std::vector<HeldNormal<dim>> held = groups;
+  std::vector<std::vector<std::size_t>> members(held.size());  // per sum, its groups (positions in `groups`)
+  for (std::size_t j = 0; j < held.size(); ++j) members[j] = {j};
+  for (;;) {
+    std::size_t best_j = held.size(), best_l = 0;
+    double best = same_between_names;  // the closest pair: the largest cosine, at least the bound's
+    for (std::size_t j = 0; j < held.size(); ++j)
+      for (std::size_t l = j + 1; l < held.size(); ++l) {
+        if (!apart(held[j], held[l])) continue;
+        const double c = held[j].sum.normalized().dot(held[l].sum.normalized());
+        if (c > best || (c == best && best_j == held.size())) best = c, best_j = j, best_l = l;
+      }
+    if (best_j == held.size()) return held;
+    auto& joined = members[best_j];
+    joined.insert(joined.end(), members[best_l].begin(), members[best_l].end());
+    std::sort(joined.begin(), joined.end());
+    HeldNormal<dim>& h = held[best_j];
+    h.sum = groups[joined[0]].sum;
+    for (std::size_t k = 1; k < joined.size(); ++k) h.sum += groups[joined[k]].sum;
+    h.names.insert(h.names.end(), held[best_l].names.begin(), held[best_l].names.end());
+    held.erase(held.begin() + static_cast<std::ptrdiff_t>(best_l));
+    members.erase(members.begin() + static_cast<std::ptrdiff_t>(best_l));
   }
-  return held;
 }
 
 // Slip: per node, the normals of each slip boundary through it, then an orthonormal basis of their

@@ -47,9 +47,9 @@ struct HeldNormal {
 };
 
 // The merge between slip names at one node: `groups` holds each name's facet groups at the node (one name each, in
-// the order of the names), the result the sums the node holds, in the order of their first group. A group within
-// 17.5 degrees (the Gram-Schmidt bound) of a sum held from other names joins it, and a sum so grown joins another
-// within the bound; sums sharing a name never join.
+// the order of the names), the result the sums the node holds, in the order of their first group. Of the sums of no
+// common name within 17.5 degrees (the Gram-Schmidt bound) of each other, the closest two join, until none are left:
+// the same sums in any order of the names; sums sharing a name never join.
 template <int dim>
 std::vector<HeldNormal<dim>> merge_slip_normals(const std::vector<HeldNormal<dim>>& groups);
 
