@@ -14,6 +14,7 @@
 #include <map>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "grainflow/core/error.hpp"
@@ -247,9 +248,9 @@ const Vec<3> normal_a = tilted(17, 0), normal_b = tilted(0, 0), normal_c = tilte
 // A fan of six tetrahedra round the apex (0, 0, 0) on the bottom node (0, 0, -1): ring node j at azimuth 60 j,
 // radius 1, on the plane through the apex of normal A (j = 0, 1), B (2, 3) or C (4, 5). The top faces (apex, ring j,
 // ring j + 1) of j = 0, 2, 4 lie in those planes and are named names[0], names[1], names[2]; the other faces are
-// "rest".
-Mesh<3> fan(const std::array<std::string, 3>& names) {
-  const std::array<Vec<3>, 3> planes = {normal_a, normal_b, normal_c};
+// "rest". `planes` replaces A, B, C.
+Mesh<3> fan(const std::array<std::string, 3>& names,
+            const std::array<Vec<3>, 3>& planes = {normal_a, normal_b, normal_c}) {
   std::vector<Vec<3>> x = {Vec<3>::Zero()};
   for (int j = 0; j < 6; ++j) {
     const Vec<3>& n = planes[static_cast<std::size_t>(j / 2)];
@@ -342,4 +343,35 @@ TEST(BoundarySetup, ANameBetweenTwoOthersJoinsTheNearerInAnyOrder3DMesh) {
     ++orders;
   } while (std::next_permutation(names.begin(), names.end()));
   EXPECT_EQ(orders, 6);
+}
+
+// Three slip faces at a 3D node that stay apart (pairwise beyond 17.5 degrees, so no merge) but lie near one plane:
+// the node holds two normals, and which two must not depend on the order of the names. The pair furthest apart is
+// held (the best-conditioned span; the third lies within 0.3 of it), so u slides along X x Z in every order. (1) H3's
+// case (RH3, session 28): X 20 degrees off +z at azimuth 0, Y = +z, Z 20 degrees off at azimuth 210 (XY 20, YZ 20,
+// XZ 38.6 degrees). Before (Gram-Schmidt in the order of the names, the last one dropped): the tangent along
+// X x Y, Y x Z or X x Z by order, 15 and 30 degrees apart. (2) Z 25 degrees off at azimuth 240: before, the two
+// orders that took X and Y first also held Z (three normals, u = 0 at the node), the other four two normals. The
+// apex's tangent within 1e-12 of X x Z (round-off of the normalisations), its normals two, in all 6 orders.
+TEST(BoundarySetup, ThreeSlipFacesNearOnePlaneHoldTheSameTwoNormalsInAnyOrder3DMesh) {
+  for (const auto& [z_tilt, z_azimuth] : {std::pair{20.0, 210.0}, std::pair{25.0, 240.0}}) {
+    const std::array<Vec<3>, 3> planes = {tilted(20, 0), tilted(0, 0), tilted(z_tilt, z_azimuth)};
+    std::array<std::string, 3> names = {"x", "y", "z"};
+    int orders = 0;
+    do {
+      const Mesh<3> mesh = fan(names, planes);
+      Solver<3> s(mesh, Parameters<3>{});
+      for (const auto& n : names) s.set_slip(n);
+      s.setup();
+      const Vec<3> expected = planes[0].cross(planes[2]).normalized();
+      Eigen::Matrix3d frame;
+      ASSERT_EQ(s.velocity_constraint(0, frame), 2) << z_tilt << ": " << names[0] << names[1] << names[2];
+      const double alignment = std::abs(frame.col(2).dot(expected));
+      std::printf("  Z %.0f degrees off: names %s %s %s for X Y Z: tangent %.3f degrees off X x Z\n", z_tilt,
+                  names[0].c_str(), names[1].c_str(), names[2].c_str(), std::acos(std::min(1.0, alignment)) * 180 / pi);
+      EXPECT_GT(alignment, 1 - 1e-12) << z_tilt << ": " << names[0] << names[1] << names[2];
+      ++orders;
+    } while (std::next_permutation(names.begin(), names.end()));
+    EXPECT_EQ(orders, 6);
+  }
 }

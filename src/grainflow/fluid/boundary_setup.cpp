@@ -162,6 +162,48 @@ constexpr double new_direction = 0.3;
 constexpr double same_direction = 1 - 2 * new_direction * new_direction;
 const double same_between_names = std::sqrt(1 - new_direction * new_direction);
 
+// |a x b| (2D: |a0 b1 - a1 b0|), the same bits for (b, a).
+template <int dim>
+double cross_norm(const Vec<dim>& a, const Vec<dim>& b) {
+  if constexpr (dim == 2) {
+    return std::abs(a[0] * b[1] - a[1] * b[0]);
+  } else {
+    return a.cross(b).norm();
+  }
+}
+
+// Which of the sums held at a node span its slip constraint, chosen from their directions alone, not from their
+// order (RH3, session 28): the two furthest apart (the largest |d_j x d_l|, so the best-conditioned pair), if more than
+// new_direction (17.5 degrees) apart, else the first sum alone (all within 17.5 degrees of one line); in 3D then the
+// sum furthest off their plane, if more than new_direction off it. The others lie within new_direction of the span so
+// chosen. Gram-Schmidt in the sums' order took the first two and dropped a third near their plane, so that where three
+// sums stay apart but near one plane the tangent, or whether the node held u = 0, followed the order of the names
+// (BoundarySetup.ThreeSlipFacesNearOnePlane*). Exact ties of |d_j x d_l| go to the first pair in the sums' order.
+template <int dim>
+std::vector<char> spanning_sums(const std::vector<HeldNormal<dim>>& held) {
+  std::vector<char> use(held.size(), 0);
+  use[0] = 1;
+  if (held.size() == 1) return use;
+  std::vector<Vec<dim>> d;
+  for (const HeldNormal<dim>& h : held) d.push_back(h.sum.normalized());
+  std::size_t best_j = 0, best_l = 0;
+  double best = -1;
+  for (std::size_t j = 0; j < d.size(); ++j)
+    for (std::size_t l = j + 1; l < d.size(); ++l)
+      if (const double c = cross_norm<dim>(d[j], d[l]); c > best) best = c, best_j = j, best_l = l;
+  if (best <= new_direction) return use;
+  use[0] = 0, use[best_j] = 1, use[best_l] = 1;
+  if constexpr (dim == 3) {
+    const Vec<dim> c = d[best_j].cross(d[best_l]);  // (l, j): -c, the same |c . d|
+    std::size_t third = d.size();
+    double off = new_direction * c.norm();  // |c . d| / |c|, the part of d off the pair's plane, beyond new_direction
+    for (std::size_t q = 0; q < d.size(); ++q)
+      if (!use[q] && std::abs(c.dot(d[q])) > off) off = std::abs(c.dot(d[q])), third = q;
+    if (third < d.size()) use[third] = 1;
+  }
+  return use;
+}
+
 }  // namespace
 
 // Between names, groups within the Gram-Schmidt bound of each other (the part of one off the other at most
@@ -223,7 +265,7 @@ std::vector<HeldNormal<dim>> merge_slip_normals(const std::vector<HeldNormal<dim
 // that no fluid passes through either face there (2D corner and 3D vertex: u = 0; 3D edge: u along
 // the edge). Greedy in facet order, but independent of it at a node whose facet normals all lie within
 // the feature angle of one another (each running mean is then within it of every facet). Between names, the groups
-// at a node merge as merge_slip_normals says.
+// at a node merge as merge_slip_normals says; which of the merged sums span the constraint, spanning_sums.
 template <int dim>
 void slip_frames(const mesh::Mesh<dim>& mesh, const Conditions<dim>& conditions, const std::vector<int>& source_of,
                  const std::vector<char>& prescribed, std::vector<Eigen::Matrix<double, dim, dim>>& frame,
@@ -275,13 +317,23 @@ void slip_frames(const mesh::Mesh<dim>& mesh, const Conditions<dim>& conditions,
   // node of its own, its tangential rows would be half rows with a traction-free face, through which the flow leaves.
   for (int i = 0; i < n_nodes; ++i) {
     if (named[i].empty()) continue;
+    const std::vector<HeldNormal<dim>> held = merge_slip_normals<dim>(named[i]);
     Eigen::Matrix<double, dim, dim> Q;
-    int k = 0;
-    for (const HeldNormal<dim>& h : merge_slip_normals<dim>(named[i])) {
-      Point n = h.sum.normalized();
-      for (int j = 0; j < k; ++j) n -= Q.col(j).dot(n) * Q.col(j);
-      if (n.norm() > new_direction && k < dim) Q.col(k++) = n.normalized();
-    }
+    // Gram-Schmidt over the sums `use` takes, in their order (that of their first names).
+    const auto gram_schmidt = [&](const std::vector<char>& use) {
+      int k = 0;
+      for (std::size_t h = 0; h < held.size(); ++h) {
+        if (!use[h]) continue;
+        Point n = held[h].sum.normalized();
+        for (int j = 0; j < k; ++j) n -= Q.col(j).dot(n) * Q.col(j);
+        if (n.norm() > new_direction && k < dim) Q.col(k++) = n.normalized();
+      }
+      return k;
+    };
+    int k = gram_schmidt(std::vector<char>(held.size(), 1));
+    const std::vector<char> spanning = spanning_sums<dim>(held);
+    // A full frame both ways is u = 0 either way: the frame of before, bit for bit.
+    if (!(k == dim && std::count(spanning.begin(), spanning.end(), 1) == dim)) k = gram_schmidt(spanning);
     n_normals[i] = k;
     // Complete with tangents.
     for (int axis = 0; axis < dim && k < dim; ++axis) {
