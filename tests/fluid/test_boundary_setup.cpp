@@ -54,7 +54,7 @@ Mesh<dim> box_with_left_twice(const std::string& extra) {
 
 struct Cavity {
   std::vector<double> u, p;
-  Vec<3> left_force = Vec<3>::Zero();
+  Vec<3> left_force = Vec<3>::Zero(), extra_force = Vec<3>::Zero();
   double max_speed = 0;
 };
 
@@ -79,7 +79,7 @@ Cavity cavity(const Mesh<dim>& mesh, const std::string& extra, const std::string
   Cavity c;
   c.u = s.velocity();
   c.p = s.pressure();
-  for (int k = 0; k < dim; ++k) c.left_force[k] = s.force("left")[k];
+  for (int k = 0; k < dim; ++k) c.left_force[k] = s.force("left")[k], c.extra_force[k] = s.force(extra)[k];
   for (int i = 0; i < mesh.n_nodes(); ++i) c.max_speed = std::max(c.max_speed, s.velocity_at_node(i).norm());
   return c;
 }
@@ -98,6 +98,10 @@ void check_zero_velocity_on_a_walls_facet() {
       EXPECT_EQ(c.u, wall_only.u) << extra << ", " << type;
       EXPECT_EQ(c.p, wall_only.p) << extra << ", " << type;
       EXPECT_EQ(c.left_force, wall_only.left_force) << extra << ", " << type;
+      // force(name) sums the reactions of the name's nodes: each of the two names holds the shared facets' whole
+      // reaction (here the same nodes: the same force, bit for bit), as two walls on one facet do (RH3).
+      EXPECT_EQ(c.extra_force, c.left_force) << extra << ", " << type;
+      EXPECT_GT(c.left_force.norm(), 0.0);
     }
   }
 }
@@ -208,8 +212,8 @@ std::string run_square(const std::string& name, const std::string& left, const s
 
 // Through a case file: `velocity = [0, 0]` (numbers, or expressions of neither x nor t that give 0) is the constant
 // zero and runs on the facets of a wall group (the unlisted "walls"), writing the checkpoint and fields of the case
-// where "left" is a wall (bit for bit); a nonzero number or an expression of t (0*t, zero but a function) is still
-// refused. Without the change the zero was refused too (every case-file velocity was a function).
+// where "left" is a wall (bit for bit); a nonzero number or an expression of x or t (0*t, x - x: zero but a
+// function) is still refused. Without the change the zero was refused too (every case-file velocity was a function).
 TEST(BoundarySetup, AZeroVelocityInACaseFileOnAWallGroupsFacetsRuns) {
   const std::string wall = scratch("wall"), zero = scratch("zero"), expression = scratch("zero-expression");
   ASSERT_EQ(run_square("wall", "type = \"wall\"\n", wall), "");
@@ -220,7 +224,8 @@ TEST(BoundarySetup, AZeroVelocityInACaseFileOnAWallGroupsFacetsRuns) {
   EXPECT_EQ(slurp(zero + "/checkpoint.bin"), checkpoint);
   EXPECT_EQ(slurp(expression + "/checkpoint.bin"), checkpoint);
   EXPECT_EQ(slurp(zero + "/fluid_000001.vtu"), slurp(wall + "/fluid_000001.vtu"));
-  for (const char* velocity : {"[0, 0.001]", "[\"0*t\", 0]"}) {
+  // "x - x" gives 0 but names x: a function by name, refused as "0*t" is (docs/fluid.md; RH3).
+  for (const char* velocity : {"[0, 0.001]", "[\"0*t\", 0]", "[\"x - x\", 0]"}) {
     const std::string e =
         run_square("refused", std::string("type = \"velocity\"\nvelocity = ") + velocity + "\n", scratch("refused"));
     EXPECT_NE(e.find("the velocity boundary \"left\" and the wall boundary \"walls\" share 8 facets"),

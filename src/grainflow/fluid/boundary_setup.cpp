@@ -144,10 +144,12 @@ void check_facet_clashes(const mesh::Mesh<dim>& mesh, const Conditions<dim>& con
     const std::string why =
         other == BoundaryType::wall
             ? "a velocity facet prescribes the velocity, a no-slip wall u = 0; the wall would win there (only a "
-              "velocity of the constant zero agrees with a wall)"
+              "velocity of the constant zero agrees with a wall: numbers, or expressions of neither position nor "
+              "time, that give 0)"
             : "each prescribes the velocity there, and they cannot be compared before the run (a function of "
               "position and time); \"" +
-                  std::max(name_of(pair[0]), name_of(pair[1])) + "\" would win there";
+                  std::max(name_of(pair[0]), name_of(pair[1])) +
+                  "\" would win there (only two velocities of the constant zero agree)";
     throw Error("the velocity boundary \"" + name_of(pair[0]) + "\" and the " + kind_of(other) + " boundary \"" +
                     name_of(pair[1]) + "\"" + where + why,
                 "fluid::Solver boundary conditions", hint);

@@ -187,8 +187,9 @@ void FluidCase::describe(config::Visitor& v) {
   v.array("boundaries", boundaries,
           "Fluid boundary conditions by physical group. Where groups meet at a node, a prescribed velocity (wall, "
           "velocity) wins over slip, slip over open; on one facet, an open group and another condition, or a velocity "
-          "and a wall or another velocity, are an error, except a velocity of the constant zero (numbers 0) with a "
-          "wall or another such velocity (they agree). A group without a condition is a no-slip wall.");
+          "and a wall or another velocity, are an error, except a velocity of the constant zero (numbers, or "
+          "expressions of neither position nor time, that give 0) with a wall or another such velocity (they "
+          "agree). A group without a condition is a no-slip wall.");
 }
 
 namespace {
