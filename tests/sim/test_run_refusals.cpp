@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -408,6 +409,30 @@ TEST(RunRefusals, RestartSwitchingToPcmOrThePredictorCorrectorWithWideGrainsIsRe
   test_support::expect_same_bytes(whole + "/case.toml", dir + "/case.toml");
 }
 
+namespace {
+// The --set's of the last "`grainflow restart DIR --set K=V ...`" that an error's text names, its DIR dir (a
+// failure, and none, if it names none or another folder).
+std::vector<std::string> restart_sets_named(const std::string& text, const std::string& dir) {
+  const std::string command = "`grainflow restart ";
+  const auto at = text.rfind(command);
+  const auto end = at == std::string::npos ? at : text.find('`', at + command.size());
+  if (end == std::string::npos) {
+    ADD_FAILURE() << "no restart named: " << text;
+    return {};
+  }
+  std::istringstream line(text.substr(at + command.size(), end - at - command.size()));
+  std::string named;
+  line >> named;
+  EXPECT_EQ(named, dir) << text;
+  std::vector<std::string> sets;
+  for (std::string set, value; line >> set >> value;) {
+    EXPECT_EQ(set, "--set") << text;
+    sets.push_back(value);
+  }
+  return sets;
+}
+}  // namespace
+
 // A case PCM all along whose grain came into finer elements in the step that wrote the checkpoint (the rod of
 // GrainNames.GrainComingIntoFinerElementsIsRefusedInItsStep..., thrown down into a mesh graded from h = 8 mm to
 // 1.5 mm, with a checkpoint every step): the run is refused in its step n, and the plain restart from the
@@ -415,7 +440,10 @@ TEST(RunRefusals, RestartSwitchingToPcmOrThePredictorCorrectorWithWideGrainsIsRe
 // n's criterion at the same positions), "at t = (n - 1) dt s (the restart's checkpoint, before step n)" for "in step
 // n (t = ... s to ... s)", every file of the folder as before, the hint naming the restart that continues: `grainflow
 // restart DIR --set coupling.porosity=ocm`, which then runs (review RH2, session 28). Without the change the restart
-// was refused in step n again, after log.txt had been written to.
+// was refused in step n again, after log.txt had been written to. The run's own refusal (through run_case, the
+// CLI's `grainflow run`, and sim::Session, Python's Simulation, alike) names that restart in the same words, "...
+// continues from the last checkpoint (...)", and the restart its hint gives, parsed from the text, runs (session 28,
+// H5); without that change the run's hint named the plain `grainflow restart DIR`, refused here at load.
 TEST(RunRefusals, RestartOfAPcmCaseWithAGrainComeIntoFinerElementsIsRefusedAtLoadNamingTheRestartThatContinues) {
   const std::string folder = scratch("run-refusal-restart-finer"), dir = scratch("run-refusal-restart-finer-out");
   std::filesystem::create_directories(folder);
@@ -447,6 +475,25 @@ Physical Surface("fluid") = {1};
   ASSERT_NE(at_hint, std::string::npos) << run;
   const long n = std::stol(run.substr(at_step + in_step.size()));
   ASSERT_GT(n, 1) << run;  // (at t = 0 the rod is in the coarse elements: check accepts the case)
+  // the run's refusal names the restart that continues (the load refusal's words, with "from the last checkpoint")
+  const std::string continues =
+      "; the output written so far is in " + dir + "; `grainflow restart " + dir +
+      " --set coupling.porosity=ocm` continues from the last checkpoint (OCM with the staggered scheme takes grains "
+      "wider than their elements))";
+  ASSERT_GE(run.size(), continues.size()) << run;
+  EXPECT_EQ(run.substr(run.size() - continues.size()), continues) << run;
+  {  // Python's Simulation (sim::Session) gives the run's text, its own folder named
+    const std::string session_dir = scratch("run-refusal-restart-finer-session");
+    std::string from_session = error_of([&] {
+      sim::Session s(sim::load_case(folder + "/case.toml", every_step), quiet(session_dir));
+      s.run();
+    });
+    log::close_file();
+    for (auto at = from_session.find(session_dir); at != std::string::npos;
+         at = from_session.find(session_dir, at + dir.size()))
+      from_session.replace(at, session_dir.size(), dir);
+    EXPECT_EQ(from_session, run);
+  }
   char when[128];
   std::snprintf(when, sizeof when,
                 ": at t = %.6g s (the restart's checkpoint, before step %ld): ", double(n - 1) * 1e-3, n);
@@ -465,8 +512,31 @@ Physical Surface("fluid") = {1};
   EXPECT_EQ(error_of([&] { sim::Session::restart(dir, {}, quiet(dir)); }), expected);
   EXPECT_EQ(changed_files(before, dir), "");
 
-  const sim::RunSummary s = sim::restart_run(dir, {"coupling.porosity=ocm", "time.end=0.015"}, quiet(dir));
+  // the restart the run's hint names, read from its text, runs
+  std::vector<std::string> sets = restart_sets_named(run, dir);
+  ASSERT_EQ(sets, std::vector<std::string>{"coupling.porosity=ocm"}) << run;
+  sets.push_back("time.end=0.015");
+  const sim::RunSummary s = sim::restart_run(dir, sets, quiet(dir));
   EXPECT_NEAR(s.t_end, 0.015, 1e-12);
+
+  // The rod with OCM and the predictor-corrector, refused alike in a step: the run names `grainflow restart DIR
+  // --set coupling.scheme=staggered`, which runs (session 28, H5).
+  const std::string pc_dir = scratch("run-refusal-restart-finer-pc-out");
+  std::vector<std::string> pc = every_step;
+  pc.insert(pc.end(), {"coupling.porosity=ocm", "coupling.scheme=predictor_corrector"});
+  const std::string pc_run = error_of([&] { sim::run_case(sim::load_case(folder + "/case.toml", pc), quiet(pc_dir)); });
+  log::close_file();
+  const std::string pc_continues =
+      "; the output written so far is in " + pc_dir + "; `grainflow restart " + pc_dir +
+      " --set coupling.scheme=staggered` continues from the last checkpoint (OCM with the staggered scheme takes "
+      "grains wider than their elements))";
+  expect_parts(pc_run, {": in step ", "the predictor-corrector scheme"});
+  ASSERT_GE(pc_run.size(), pc_continues.size()) << pc_run;
+  EXPECT_EQ(pc_run.substr(pc_run.size() - pc_continues.size()), pc_continues) << pc_run;
+  std::vector<std::string> pc_sets = restart_sets_named(pc_run, pc_dir);
+  ASSERT_EQ(pc_sets, std::vector<std::string>{"coupling.scheme=staggered"}) << pc_run;
+  pc_sets.push_back("time.end=0.015");
+  EXPECT_NEAR(sim::restart_run(pc_dir, pc_sets, quiet(pc_dir)).t_end, 0.015, 1e-12);
 }
 
 // The same sled in a coupled run (the water box; beads 1 mm wide in h = 4 mm): the grains' divergence is

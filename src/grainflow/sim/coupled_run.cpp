@@ -55,6 +55,25 @@ bool takes_resolved_grains(const Case& c) {
   return p.porosity == coupling::PorosityMethod::overlap && p.scheme != coupling::CouplingScheme::predictor_corrector;
 }
 
+// A step's refusal of grains wider than their elements (CoupledStepper::check_resolved_grains: its GrainError's where
+// is the key refused, coupling.porosity or coupling.scheme), which a plain restart from a checkpoint would meet again.
+bool refuses_resolved_grains(const grains::GrainError& e) {
+  return e.where() == "coupling.porosity" || e.where() == "coupling.scheme";
+}
+
+// The restart of the run in dir that takes grains wider than their elements where case c does not, as the refusals
+// of such grains name it, at a restart's load (CoupledRun::check_restart) and during a run (continuing_restart):
+// "`grainflow restart DIR --set coupling.porosity=ocm` continues" (with --set coupling.scheme=staggered from the
+// predictor-corrector), `from` and why.
+std::string ocm_staggered_restart(const std::string& dir, const Case& c, const std::string& from) {
+  const coupling::CoupledParameters p = coupled_parameters(c.coupling);
+  std::string sets;
+  if (p.porosity != coupling::PorosityMethod::overlap) sets += " --set coupling.porosity=ocm";
+  if (p.scheme == coupling::CouplingScheme::predictor_corrector) sets += " --set coupling.scheme=staggered";
+  return "`grainflow restart " + dir + sets + "` continues" + from +
+         " (OCM with the staggered scheme takes grains wider than their elements)";
+}
+
 template <int dim>
 double grain_volume(double r) {
   return dim == 2 ? std::numbers::pi * r * r : 4.0 / 3.0 * std::numbers::pi * r * r * r;
@@ -165,18 +184,21 @@ class CoupledRun final : public RunModel {
         hint += ": `grainflow restart " + dir + "` without this --set continues with the case of its checkpoint (" +
                 dir + "/case.toml)";
       } else {
-        const coupling::CoupledParameters p = coupled_parameters(case_.coupling);
-        std::string sets;
-        if (p.porosity != coupling::PorosityMethod::overlap) sets += " --set coupling.porosity=ocm";
-        if (p.scheme == coupling::CouplingScheme::predictor_corrector) sets += " --set coupling.scheme=staggered";
-        hint += ": `grainflow restart " + dir + sets +
-                "` continues (OCM with the staggered scheme takes grains wider than their elements)";
+        hint += ": " + ocm_staggered_restart(dir, case_, "");
       }
       throw Error(refused.message(), refused.where(), hint);
     }
     fluid.set_porosity(std::move(porosity));
     fluid.set_solid_flux(std::move(solid_flux));
     make_stepper();
+  }
+
+  // A step refused for a grain come into elements finer than itself, with a case of its checkpoint that refuses
+  // such grains: the plain restart would be refused again (at load, check_restart, where the checkpoint holds the
+  // grain there, else in that step): the restart switching to OCM and staggered, with check_restart's words.
+  std::string continuing_restart(const std::string& dir, const Case& checkpoint_case) const override {
+    if (!refused_resolved_ || takes_resolved_grains(checkpoint_case)) return {};
+    return ocm_staggered_restart(dir, checkpoint_case, " from the last checkpoint");
   }
 
   std::vector<std::string> monitor_columns() const override {
@@ -273,9 +295,11 @@ class CoupledRun final : public RunModel {
   std::string step(double dt, long step) override {
     start_due_motions(case_, system_, dt);
     const double t = system_.time;
+    refused_resolved_ = false;
     try {
       report_ = stepper_->step(dt);
     } catch (const grains::GrainError& e) {  // the grains' or the coupling's, named by its [[grains]] entry and CSV row
+      refused_resolved_ = refuses_resolved_grains(e);
       throw run_refusal(case_, names(), system_, e, step, t, dt);
     } catch (const grains::GrainDivergenceError& e) {  // the grains', not the fluid's (the grains stay at t)
       throw run_divergence(case_, names(), system_, e, step, t, dt);
@@ -503,6 +527,7 @@ class CoupledRun final : public RunModel {
   const std::vector<std::string> fixed_tags_ = case_.fixed_tags();  // the monitors' fixed-set columns
   grains::GrainSystem<dim> system_;
   Names names_;  // build_system's (a refused grain's [[grains]] entry and CSV row)
+  bool refused_resolved_ = false;  // the last step refused grains wider than their elements (continuing_restart)
   bool names_from_case_ = false;  // a restart: names_ still to be built from the case (names())
   std::optional<FluidModel<dim>> fluid_;
   std::unique_ptr<coupling::CoupledStepper<dim>> stepper_;

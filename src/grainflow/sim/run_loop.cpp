@@ -168,7 +168,10 @@ class Loop {
 
   std::string kept_output_hint(const Error& e) const {
     std::string restart;
-    if (has_checkpoint_) {
+    const std::string continuing = has_checkpoint_ ? model_.continuing_restart(dir_, checkpoint_case()) : "";
+    if (!continuing.empty()) {
+      restart = "; " + continuing;
+    } else if (has_checkpoint_) {
       restart = "; `grainflow restart " + dir_ + "` continues from the last checkpoint";
       if (case_pending_)
         restart += " with the case it was written with (" + dir_ +
@@ -188,8 +191,12 @@ class Loop {
     Case before;
     config::parse_file(dir_ + "/case.toml", before);
     case_pending_ = config::to_toml(before) != pending_case_text_;
+    if (case_pending_) checkpoint_case_ = std::move(before);
     if (!case_pending_) write_restart_case();
   }
+  // The case of the last checkpoint (dir/case.toml): the one restarted with, but the one before its --set while
+  // that is pending
+  const Case& checkpoint_case() const { return case_pending_ ? checkpoint_case_ : case_; }
 
   void write_restart_case() {
     if (writer_) write_text(dir_ + "/case.toml", pending_case_text_);
@@ -342,6 +349,7 @@ class Loop {
   // Restart: the case restarted with, to write as case.toml (case_pending_: not written yet).
   std::string pending_case_text_;
   bool case_pending_ = false;
+  Case checkpoint_case_;  // while case_pending_: the case of the last checkpoint (dir/case.toml, before the --set)
 };
 
 }  // namespace

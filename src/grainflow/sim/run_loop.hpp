@@ -71,6 +71,13 @@ class RunModel {
   // Restart: refusals of the loaded state under the case restarted with (its --set), after load and before
   // anything in dir is written; step: the checkpoint's step count (the restart's first step is step + 1).
   virtual void check_restart(const std::string& /*dir*/, long /*step*/) {}
+  // After step() threw: the restart from the last checkpoint (in dir; checkpoint_case: its case, dir/case.toml)
+  // that continues, where the plain `grainflow restart DIR` would be refused again ("`grainflow restart DIR --set
+  // KEY=VALUE` continues from the last checkpoint (why)", what the refusal's hint names); "" where the plain one
+  // continues (the default).
+  virtual std::string continuing_restart(const std::string& /*dir*/, const Case& /*checkpoint_case*/) const {
+    return {};
+  }
 
   // Monitors: the column names, and a row for the current state (wall: seconds of the last step).
   virtual std::vector<std::string> monitor_columns() const = 0;
