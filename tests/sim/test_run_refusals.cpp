@@ -537,6 +537,27 @@ Physical Surface("fluid") = {1};
   ASSERT_EQ(pc_sets, std::vector<std::string>{"coupling.scheme=staggered"}) << pc_run;
   pc_sets.push_back("time.end=0.015");
   EXPECT_NEAR(sim::restart_run(pc_dir, pc_sets, quiet(pc_dir)).t_end, 0.015, 1e-12);
+
+  // Where the last checkpoint's case takes the grains (run with OCM to 5 ms; restarted with --set
+  // coupling.porosity=pcm and no checkpoint before the rod's refusal: case.toml is still OCM), the plain restart
+  // continues and the hint names it, as before (a guard of the branch kept: it passes without the change too).
+  const std::string ocm_dir = scratch("run-refusal-restart-finer-ocm-out");
+  std::vector<std::string> ocm = every_step;
+  ocm.insert(ocm.end(), {"coupling.porosity=ocm", "time.end=0.005"});
+  sim::run_case(sim::load_case(folder + "/case.toml", ocm), quiet(ocm_dir));
+  log::close_file();
+  const std::string pcm_restart = error_of([&] {
+    sim::restart_run(ocm_dir, {"coupling.porosity=pcm", "time.end=0.02", "output.checkpoint_interval=0.02"},
+                     quiet(ocm_dir));
+  });
+  log::close_file();
+  expect_parts(pcm_restart, {": in step ", "with the centroid porosity"});
+  const std::string plain = "; the output written so far is in " + ocm_dir + "; `grainflow restart " + ocm_dir +
+                            "` continues from the last checkpoint" + unsaved_set_note(ocm_dir) + ")";
+  ASSERT_GE(pcm_restart.size(), plain.size()) << pcm_restart;
+  EXPECT_EQ(pcm_restart.substr(pcm_restart.size() - plain.size()), plain) << pcm_restart;
+  EXPECT_TRUE(restart_sets_named(pcm_restart, ocm_dir).empty()) << pcm_restart;
+  EXPECT_NEAR(sim::restart_run(ocm_dir, {"time.end=0.015"}, quiet(ocm_dir)).t_end, 0.015, 1e-12);
 }
 
 // The same sled in a coupled run (the water box; beads 1 mm wide in h = 4 mm): the grains' divergence is
