@@ -64,6 +64,10 @@ gf_add_test(angular_balance_tests SOURCES test_angular_balance.cpp LIBS grainflo
 # kick returns) and in the predictor-corrector (the rotors: the corrector's fluid step at x*, the trapezoid's lag)
 # (test_angular_balance_ocm_pc.cpp, angular_balance.hpp).
 gf_add_test(angular_balance_ocm_pc_tests SOURCES test_angular_balance_ocm_pc.cpp LIBS grainflow::coupling)
+# The predictor-corrector's angular balance of a rotor about a pivot and of wheels (free_rotation with free axes: 2D
+# free along x, along x and y, 3D about a tilted axis), the trapezoid's lag with the moving centre's part
+# (test_angular_balance_pc_sets.cpp, angular_balance.hpp).
+gf_add_test(angular_balance_pc_set_tests SOURCES test_angular_balance_pc_sets.cpp LIBS grainflow::coupling)
 # exact_momentum's kick for a free cluster next to a no-slip floor: the floor keeps its velocity and takes the
 # cluster's turn's share (a slip floor its normal part), the cluster's angular row closes (test_wall_cluster_kick.cpp,
 # four tests, about 1 s of CPU).
