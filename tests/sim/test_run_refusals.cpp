@@ -92,6 +92,20 @@ std::string divergence_of_run(const std::string& case_file, const std::string& d
   return {};
 }
 
+// The same with --set overrides.
+std::string divergence_of_run_with(const std::string& case_file, const std::vector<std::string>& sets,
+                                   const std::string& dir) {
+  try {
+    sim::run_case(sim::load_case(case_file, sets), quiet(dir));
+    ADD_FAILURE() << "the run did not diverge";
+  } catch (const DivergenceError& d) {
+    return d.what();
+  } catch (const std::exception& other) {
+    ADD_FAILURE() << "not a DivergenceError: " << other.what();
+  }
+  return {};
+}
+
 // The message of the DivergenceError that ends a restarted run, its output folder written as `as_dir` (an
 // uninterrupted run's, to compare the texts): case_file run to time.end = end in dir, then restarted to
 // time.end = restart_end (`remove`: a file removed before the restart); a failure if it does not diverge.
@@ -115,6 +129,17 @@ std::string restarted_divergence(const std::string& case_file, const std::string
     ADD_FAILURE() << "not a DivergenceError: " << other.what();
   }
   return {};
+}
+
+// A divergence's text up to the new run its hint names (the run loop's "; a smaller time.dt needs a new run" and,
+// with a checkpoint, "; the checkpoint holds time.dt ..." before it).
+std::string without_new_run(const std::string& text) {
+  for (const char* from : {"; the checkpoint holds time.dt", "; a smaller time.dt needs a new run"}) {
+    const std::size_t at = text.find(from);
+    if (at != std::string::npos) return text.substr(0, at);
+  }
+  ADD_FAILURE() << "no new run named in: " << text;
+  return text;
 }
 
 // What the restart hint adds when the refusal comes before the restarted run's first checkpoint and its --set
@@ -266,12 +291,10 @@ TEST(RunRefusals, DivergedGrainAfterARestartIsNamedAsInTheUninterruptedRun) {
       restarted_divergence(folder + "/case.toml", scratch("run-refusal-restart-out"), whole, "1.0", "10.0");
   const std::string named = "grains[1], grain 1 (body 1, " + csv + ":3): in step 2 (t = 1 s to 2 s): ";
   ASSERT_NE(r.find(named), std::string::npos) << r;
-  // (the restart's time.end=10 is not in case.toml yet: the note says so)
-  std::string restarted_tail = r.substr(r.find(named) + named.size());
-  const std::string note = unsaved_set_note(whole);
-  ASSERT_NE(restarted_tail.find(note), std::string::npos) << r;
-  restarted_tail.erase(restarted_tail.find(note), note.size());
-  EXPECT_EQ(restarted_tail, e.substr(e.find(row) + row.size()));
+  // (the two differ in the new run their hints name: the case file, and "CASE" after a restart; and the restart has a
+  // checkpoint, which diverges again)
+  EXPECT_EQ(without_new_run(r.substr(r.find(named) + named.size())),
+            without_new_run(e.substr(e.find(row) + row.size())));
 
   const std::string gone = restarted_divergence(folder + "/case.toml", scratch("run-refusal-restart-gone"), whole,
                                                 "1.0", "10.0", folder + "/sled.csv");
@@ -317,14 +340,60 @@ TEST(RunRefusals, DivergedGrainInAFluidAfterARestartIsNamedAsInTheUninterruptedR
   const std::string csv = std::filesystem::absolute(folder + "/sled.csv").string();
   const std::string named = "grains[1], grain 1 (body 1, " + csv + ":3): in step 2 (t = 0.002 s to 0.004 s): ";
   ASSERT_NE(r.find(named), std::string::npos) << r;
-  // (the uninterrupted run wrote no checkpoint before step 2, the restarted one has its first: its restart hint
-  // is the restarted run's alone, with the note that case.toml does not hold its time.end=0.01 yet)
-  const std::string hint =
-      "; `grainflow restart " + whole + "` continues from the last checkpoint" + unsaved_set_note(whole);
-  std::string tail = r.substr(r.find(named) + named.size());
-  ASSERT_NE(tail.find(hint), std::string::npos) << r;
-  tail.erase(tail.find(hint), hint.size());
-  EXPECT_EQ(tail, e.substr(e.find(row) + row.size()));
+  // (the uninterrupted run wrote no checkpoint before step 2, the restarted one has its first, which a plain restart
+  // would diverge from again: the restarted run's hint says so, and names the new run as "CASE")
+  const std::string hint = "; the checkpoint holds time.dt (`grainflow restart " + whole +
+                           "` diverges again): a smaller time.dt needs a new run, `grainflow run CASE --set "
+                           "time.dt=0.001`)";
+  const std::string tail = r.substr(r.find(named) + named.size());
+  EXPECT_TRUE(tail.ends_with(hint)) << r;
+  EXPECT_EQ(without_new_run(tail), without_new_run(e.substr(e.find(row) + row.size())));
+}
+
+// A fluid step that diverges (issue 2: its hint told what does not work): the water box run to t = 4 ms (its last
+// checkpoint), restarted with --set fluid.density=1e308 (rho / dt overflows the mass matrix: a solution not finite,
+// in the restart's first step). The plain restart is deterministic and diverges again in that step, and the
+// checkpoint holds time.dt (`--set time.dt=...` at restart is refused): the hint must not say that `grainflow
+// restart DIR` continues, nor offer more fluid.max_iterations (running out of iterations warns, it never diverges:
+// fluid::Solver::step), but name the new run from the case with half the step. That run from the case file is
+// accepted and runs (to 4 ms, dt = 1 ms); the restart with time.dt is refused, as the hint says. A fresh run that
+// diverges in step 1 names its case file. On main the hint ended "`grainflow restart DIR` continues from the last
+// checkpoint" and said "try a smaller time.dt, more fluid.max_iterations".
+TEST(RunRefusals, DivergedFluidStepNamesTheNewRunWithASmallerDtNotThePlainRestart) {
+  const std::string folder = scratch("run-refusal-fluid-diverges"), dir = scratch("run-refusal-fluid-diverges-out");
+  std::filesystem::create_directories(folder);
+  std::ofstream(folder + "/box.geo") << box_geo;
+  std::ofstream(folder + "/case.toml") << water_box;
+  const std::string case_file = folder + "/case.toml";
+  sim::run_case(sim::load_case(case_file, {"time.end=0.004"}), quiet(dir));
+  std::string text;
+  try {
+    sim::restart_run(dir, {"time.end=0.01", "fluid.density=1e308"}, quiet(dir));
+    ADD_FAILURE() << "the restarted run did not diverge";
+  } catch (const DivergenceError& d) {
+    text = d.what();
+  }
+  expect_parts(text, {"the fluid solve diverged in step 3", "the output written so far is in " + dir,
+                      "; the checkpoint holds time.dt (`grainflow restart " + dir +
+                          "` diverges again): a smaller time.dt needs a new run, `grainflow run CASE --set "
+                          "time.dt=0.001`"});
+  EXPECT_EQ(text.find("continues from the last checkpoint"), std::string::npos) << text;
+  EXPECT_EQ(text.find("max_iterations"), std::string::npos) << text;
+  // as the hint says: the restart cannot take a smaller dt; the new run from the case can
+  try {
+    sim::restart_run(dir, {"time.dt=0.001"}, quiet(dir));
+    ADD_FAILURE() << "a restart took a new time.dt";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("key time.dt is held by the checkpoint"), std::string::npos) << e.what();
+  }
+  sim::run_case(sim::load_case(case_file, {"time.dt=0.001", "time.end=0.004"}), quiet(dir + "-dt"));
+  EXPECT_EQ(io::read_monitor_csv(dir + "-dt/monitors.csv").rows.size(), 5u);  // t = 0 and 4 steps
+
+  // a fresh run that diverges in step 1, before any checkpoint: no restart, the case file named
+  const std::string fresh = divergence_of_run_with(case_file, {"fluid.density=1e308"}, dir + "-fresh");
+  expect_parts(fresh, {"the fluid solve diverged in step 1",
+                       "; a smaller time.dt needs a new run, `grainflow run " + case_file + " --set time.dt=0.001`"});
+  EXPECT_EQ(fresh.find("grainflow restart"), std::string::npos) << fresh;
 }
 
 namespace {

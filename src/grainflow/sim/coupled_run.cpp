@@ -311,10 +311,9 @@ class CoupledRun final : public RunModel {
       char at[128];
       std::snprintf(at, sizeof at, "the fluid solve diverged in step %ld (t = %.6g s to %.6g s): ", step + 1,
                     system_.time, system_.time + dt);
-      throw DivergenceError(
-          at + e.message(), e.where(),
-          "nothing of the failed step was written (grains and fluid stay at t = " + std::to_string(system_.time) +
-              " s); try a smaller time.dt, more fluid.max_iterations, or check the boundary conditions");
+      throw DivergenceError(at + e.message(), e.where(),
+                            "nothing of the failed step was written (grains and fluid stay at t = " +
+                                std::to_string(system_.time) + " s)" + (e.hint().empty() ? "" : "; " + e.hint()));
     }
     warn_once(step);
     return std::to_string(report_.grains.n_contacts) + " contacts, " + std::to_string(report_.fluid.n_iterations) +

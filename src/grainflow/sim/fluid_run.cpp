@@ -120,8 +120,7 @@ class FluidRun final : public RunModel {
       char at[96];
       std::snprintf(at, sizeof at, "the fluid solve diverged in step %ld (t = %.6g s to %.6g s): ", step + 1,
                     solver().time(), solver().time() + dt);
-      throw DivergenceError(at + e.message(), e.where(),
-                            "try a smaller time.dt, more fluid.max_iterations, or check the boundary conditions");
+      throw DivergenceError(at + e.message(), e.where(), e.hint());  // the solver's remedy (more iterations are none)
     }
   }
 

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -57,6 +58,7 @@ class Loop {
   // the series) comes before the first write (log.txt, case.toml, monitors.csv, the .pvd), so a failed
   // restart leaves the directory as it was.
   void resume() {
+    restarted_ = true;
     check_ranks();
     model_.prepare_restart();
     read_checkpoint();
@@ -166,11 +168,21 @@ class Loop {
     log_opening_ = log::open_file(dir_ + "/log.txt");
   }
 
-  std::string kept_output_hint(const Error& e) const {
+  // diverged: a DivergenceError, whose plain restart (deterministic) diverges again in the same step, and whose usual
+  // remedy, a smaller time.dt, the checkpoint holds (check_restart_keys): a new run from the case takes it.
+  std::string kept_output_hint(const Error& e, bool diverged) const {
     std::string restart;
     const std::string continuing = has_checkpoint_ ? model_.continuing_restart(dir_, checkpoint_case()) : "";
     if (!continuing.empty()) {
       restart = "; " + continuing;
+    } else if (diverged && !model_.steady()) {
+      char dt[32];
+      std::snprintf(dt, sizeof dt, "%.3g", case_.time.dt / 2);
+      restart =
+          std::string("; ") +
+          (has_checkpoint_ ? "the checkpoint holds time.dt (`grainflow restart " + dir_ + "` diverges again): " : "") +
+          "a smaller time.dt needs a new run, `grainflow run " + (restarted_ ? std::string("CASE") : case_.source) +
+          " --set time.dt=" + dt + "`";
     } else if (has_checkpoint_) {
       restart = "; `grainflow restart " + dir_ + "` continues from the last checkpoint";
       if (case_pending_)
@@ -256,9 +268,9 @@ class Loop {
     try {
       f();
     } catch (const DivergenceError& e) {
-      throw DivergenceError(e.message(), e.where(), kept_output_hint(e));
+      throw DivergenceError(e.message(), e.where(), kept_output_hint(e, true));
     } catch (const Error& e) {
-      throw Error(e.message(), e.where(), kept_output_hint(e));
+      throw Error(e.message(), e.where(), kept_output_hint(e, false));
     }
   }
 
@@ -345,6 +357,7 @@ class Loop {
   std::vector<double> row_;
   long step_ = 0, output_index_ = 0;
   bool has_checkpoint_ = false;
+  bool restarted_ = false;  // resume(): case_.source is dir/case.toml, not the case file the run was started from
   std::uint64_t log_opening_ = 0;  // log::open_file's number for dir/log.txt (0: not opened)
   // Restart: the case restarted with, to write as case.toml (case_pending_: not written yet).
   std::string pending_case_text_;
