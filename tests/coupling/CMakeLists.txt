@@ -68,6 +68,10 @@ gf_add_test(angular_balance_ocm_pc_tests SOURCES test_angular_balance_ocm_pc.cpp
 # cluster's turn's share (a slip floor its normal part), the cluster's angular row closes (test_wall_cluster_kick.cpp,
 # four tests, about 1 s of CPU).
 gf_add_test(wall_cluster_kick_tests SOURCES test_wall_cluster_kick.cpp LIBS grainflow::coupling)
+# The implicit rotation of a free cluster in a fluid: its step against the test's own backward Euler of its
+# generalised mass (2D 3x3, 3D 6x6), the exact-momentum balances, contacts through the same mass, a cluster at rest on
+# a floor (test_cluster_rotation.cpp, four runs, a few seconds of CPU).
+gf_add_test(cluster_rotation_tests SOURCES test_cluster_rotation.cpp LIBS grainflow::coupling)
 # A freely rotating fixed set in a fluid: a rotor's drag balance and spin-down, a plate hinged far away
 # against the translating set, a hinged flap's equilibrium, the angular momentum exchange
 # (test_rotating_sets.cpp, a few seconds of CPU).

@@ -18,16 +18,14 @@
 // shares about the point grain, which now reach every node of every element the grain overlaps. The shares the test
 // uses are a transfer of its own (ocm_shares: the same mesh, the same periodic copies and translations); that they
 // are the stepper's is asserted through u*(x_q) against fluid_velocity_at_grains (1e-12 of the largest |u|).
-// A free cluster (a body of several grains, not a fixed set) turning and drifting: the coupling holds its torque with
-// the translation's factor, T_h = T_F / (1 + a), a = dt sum_q beta_q / m (hold_forces), and the kick gave the fluid dt
-// beta_q dv_b (its linear velocity change only), so about its centre of mass at the step's start x_b^n what it received
-// was dt T_F - dt s x dv_b = dt T_h + Q, s = sum_q beta_q (x_q - x_b^n), Q = dt (a T_h - s x dv_b): the cluster's
-// rotational backward-Euler part, in neither the fluid nor the cluster, and (*) read R = dL_fluid + dt T_h = C + dt
-// (V + Pi - D) + K - Q (found here, session 27: Q up to 1.9 of the cluster's angular momentum in a step). The kick now
-// returns Q as a turn dw' about the grains' beta-weighted centre x_beta (give_backward_euler_impulse: impulses dt
-// beta_q dw' x (x_q - x_beta), summing to zero, moment dt B dw' = Q, B = sum_q beta_q (|r'|^2 - r' r'^T), its
-// pseudo-inverse in 3D), so (*) holds with R = dL_fluid + dt T_h (dt T_h = I dw in 2D) and the test's impulses dt
-// beta_q (dv_b + dw' x r'_q); asserted, with the linear balance, and that Q is not small.
+// A free cluster (a body of several grains, not a fixed set) turning and drifting: since session 28 its implicit step
+// is the exact backward Euler of its generalised mass A = M + dt K, K = sum_q beta_q J_q^T J_q, J_q dV = dv_b + dw_b x
+// r_q (r_q = x_q - x_b^n; hold_forces, GrainSystem::implicit_cluster), and the kick returns the part of the drag that
+// step took, I_q = dt beta_q (dv_b + dw_b x r_q) at each grain (give_backward_euler_impulse), so (*) holds with R =
+// dL_fluid + (dt T_F - sum_q r_q x I_q), T_F = sum_q r_q x F_q, what the cluster received (2D: I dw exactly, asserted),
+// and the test's impulses; asserted, with the linear balance, and that the kick's rotational part is not small.
+// (Session 27 held the torque with the translation's 1 / (1 + a) and returned the part it took, Q = dt (a T_h - s x
+// dv_b), as a turn about the grains' beta-weighted centre: replaced, tests/coupling/test_cluster_rotation.cpp.)
 //
 // (b) The predictor-corrector (PCM, and OCM below; it refuses exact_momentum, so no kick). Its fluid step (the
 // corrector's) sees the predicted centres x*, the grains' shares s*_qa there (PCM's P1 weights, OCM's overlap shares),
@@ -142,11 +140,10 @@ struct Record {
   double stiffness = 0.0;               // the largest implicit factor b = dt sum_q beta_q |r_q,perp|^2 / I
   double fit = 0.0;                     // (b) worst drag rows' residual of the fitted vbar over the largest row
   double trapezoid = 0.0;               // (b) worst |held F_q - its trapezoid from the states| over the largest |F_q|
-  double cluster = 0.0;                 // (a) cluster: largest |Q|
+  double cluster = 0.0;                 // (a) cluster: largest |the kick's rotational part's moment|
   double momentum = 0.0;                // (a) cluster: worst |dP_fluid + m dv_b| of m |v_0|
   int outside = 0;                      // (a) cluster: its grains outside the box [0, side) at the start
   double b_ratio = 1.0;                 // (a) 3D cluster: the smallest eigenvalue of B over its largest (worst step)
-  double dropped = 0.0;                 // (a) 3D cluster: largest |Q| along B's null directions (the pseudo-inverse's)
   double w_end = 0.0;
 };
 
@@ -366,7 +363,7 @@ void print(const char* what, const Record& r) {
         r.lag_sum[0], r.lag_sum[1], r.lag_sum[2], r.lag_sum[3]);
   std::printf("; largest implicit factor %.3g", r.stiffness);
   if (r.cluster > 0.0)
-    std::printf("; the kick's rotational part Q %.3g; the linear balance %.1e of m |v_0|", r.cluster, r.momentum);
+    std::printf("; the kick's rotational part %.3g; the linear balance %.1e of m |v_0|", r.cluster, r.momentum);
   std::printf("\n");
 }
 
@@ -413,12 +410,11 @@ Motion<2> rotor2() {
 const Vec<2> origin2(3e-4, 0.5 * L2 + 3.7e-4);
 
 // (a) A free cluster (one body, not a fixed set) thrown into the box, staggered, exact_momentum, OCM or PCM: about its
-// centre of mass at the step's start, R = dL_fluid + dt T_h = C + dt (V + Pi - D) + K with the kick's rotational part
-// (the file comment), T_h the held torque (bodies.torque; in 2D dt T_h is I dw exactly, asserted: no contacts, a
-// constant torque over the sub-steps; in 3D the grains' explicit gyroscopic term moves I w off dt T_h, which is what
-// the cluster received from the fluid). with_turn = false books the kick without its rotational part (what the
-// stepper gave until session 27: R then misses by Q). Also the linear balance dP_fluid + m dv_b = 0 (the turn's
-// impulses sum to zero).
+// centre of mass at the step's start, R = dL_fluid + (what the cluster received, dt T_F - sum_q r_q x I_q) = C + dt (V
+// + Pi - D) + K with the kick's impulses I_q = dt beta_q (dv_b + dw_b x r_q) (the file comment; in 2D what it received
+// is I dw exactly, asserted: no contacts, A constant over the sub-steps; in 3D the grains' explicit gyroscopic term and
+// the world inertia's turn over the sub-steps move I w off it). with_turn = false books the kick without dw_b x r_q
+// (R then misses by its moment). Also the linear balance dP_fluid + m dv_b = 0.
 template <int dim>
 struct Cluster {
   std::vector<Vec<dim>> centres;
@@ -472,30 +468,28 @@ Record run_cluster(const Cluster<dim>& cl, PorosityMethod porosity, int steps, d
     EXPECT_EQ(report.n_outside_mesh, 0);
     rec.stiffness = std::max(rec.stiffness, report.max_implicit_factor);
     const Vec<dim> dv = run.grains.bodies.v[b] - v_start;
-    Eigen::Vector3d held = Eigen::Vector3d::Zero();  // dt T_h as a 3-vector
-    if constexpr (dim == 2)
-      held.z() = dt * run.grains.bodies.torque[b][0];
-    else
-      held = dt * run.grains.bodies.torque[b];
-    if constexpr (dim == 2)  // 2D: I dw = dt T_h
-      rec.identity = std::max(
-          rec.identity,
-          std::abs((run.grains.bodies.omega[b][0] - w0[0]) / run.grains.bodies.inverse_inertia[b][0] - held.z()) /
-              scale);
+    const Spin dw = run.grains.bodies.omega[b] - w0;
     const auto& beta = stepper.exchange_coefficients();
     const auto& xq = stepper.fluid_step_centres();
-    // the cluster's Q = dt (a T_h - s x dv_b), a = dt sum_q beta_q / m, s = sum_q beta_q (x_q - x_b^n), returned as the
-    // turn dw' = B^+ Q / dt about the beta-weighted centre x_beta, B = sum_q beta_q (|r'|^2 - r' r'^T) (2D: sum_q
-    // beta_q |r'|^2), r' = x_q - x_beta: the kick's impulses dt beta_q (dv_b + dw' x r'_q)
+    // the kick's impulses I_q = dt beta_q (dv_b + dw_b x r_q), r_q = x_q - x_b^n (the cluster's own arms: x_q are
+    // its grains' own positions, not wrapped), with_turn = false without dw_b x r_q; what the cluster received about
+    // x_b^n, `held` = dt T_F - sum_q r_q x I_q, T_F = sum_q r_q x F_q from the stepper's fluid_force
+    std::vector<Vec<dim>> impulse(nq);
+    Eigen::Vector3d held = Eigen::Vector3d::Zero(), turn = Eigen::Vector3d::Zero();
+    Vec<dim> weighted = Vec<dim>::Zero();
     double beta_sum = 0.0;
-    Vec<dim> first = Vec<dim>::Zero(), weighted = Vec<dim>::Zero();
     for (std::size_t q = 0; q < nq; ++q) {
+      const Vec<dim> arm = xq[q] - c;
+      const Vec<dim> turn_q = dt * beta[q] * Dim<dim>::spin_cross(dw, arm);
+      impulse[q] = dt * beta[q] * dv + (with_turn ? turn_q : Vec<dim>::Zero());
+      held += dt * test::moment(arm, stepper.fluid_force()[q]) - test::moment(arm, impulse[q]);
+      turn += test::moment(arm, turn_q);
       beta_sum += beta[q];
-      first += beta[q] * run.nearest(xq[q] - c);
       weighted += beta[q] * xq[q];
     }
-    const Eigen::Vector3d q_term = dt * beta_sum / mass * held - dt * test::moment(first, dv);
-    const Vec<dim> centroid = weighted / beta_sum;
+    if constexpr (dim == 2)  // 2D: I dw is what it received (its rotation row of A, summed over the sub-steps)
+      rec.identity = std::max(rec.identity, std::abs(dw[0] / run.grains.bodies.inverse_inertia[b][0] - held.z()) / scale);
+    const Vec<dim> centroid = weighted / beta_sum;  // B about the beta-weighted centre: its rank (3D)
     Eigen::Matrix3d stiffness = Eigen::Matrix3d::Zero();
     for (std::size_t q = 0; q < nq; ++q) {
       Eigen::Vector3d r = Eigen::Vector3d::Zero();
@@ -506,23 +500,6 @@ Record run_cluster(const Cluster<dim>& cl, PorosityMethod porosity, int steps, d
       const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(stiffness);
       rec.b_ratio = std::min(rec.b_ratio, eigen.eigenvalues().minCoeff() / eigen.eigenvalues().maxCoeff());
     }
-    Eigen::Vector3d turn_rate = Eigen::Vector3d::Zero();
-    if (with_turn) {
-      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(stiffness);
-      const double largest = eigen.eigenvalues().cwiseAbs().maxCoeff();
-      for (int k = 0; k < 3; ++k)
-        if (eigen.eigenvalues()[k] > 1e-12 * largest)
-          turn_rate += eigen.eigenvectors().col(k) * (eigen.eigenvectors().col(k).dot(q_term) / eigen.eigenvalues()[k]);
-        else
-          rec.dropped = std::max(rec.dropped, std::abs(eigen.eigenvectors().col(k).dot(q_term)) / scale);
-      turn_rate /= dt;
-    }
-    std::vector<Vec<dim>> impulse(nq);
-    for (std::size_t q = 0; q < nq; ++q) {
-      Eigen::Vector3d r = Eigen::Vector3d::Zero();
-      r.head<dim>() = xq[q] - centroid;
-      impulse[q] = dt * beta[q] * Vec<dim>(dv + Vec<dim>(turn_rate.cross(r).head<dim>()));
-    }
     const test::Shares ocm = porosity == PorosityMethod::overlap ? test::ocm_shares<dim>(run, xq) : test::Shares{};
     const test::Shares* shares = porosity == PorosityMethod::overlap ? &ocm : nullptr;
     const test::AngularParts pc =
@@ -530,18 +507,18 @@ Record run_cluster(const Cluster<dim>& cl, PorosityMethod porosity, int steps, d
     const Eigen::Vector3d r = test::fluid_angular_change<dim>(run, rho_f, c, u0) + held;
     worst(rec.identity, (r - pc.predicted()) / scale);
     worst(rec.identity, pc.fluid_identity / scale);
-    worst(rec.identity, (pc.received - held) / scale);  // the cluster's row: what it received is dt T_h
+    worst(rec.identity, (pc.received - held) / scale);  // the test's shares and the stepper's agree on it
     if (s == 0) rec.first = r.norm() / scale;
     if (std::getenv("GRAINFLOW_PRINT_LAG"))
-      std::printf("  step %d: R - predicted %.2e, fluid rows %.2e, received - dt T_h %.2e, Q %.2e\n", s,
+      std::printf("  step %d: R - predicted %.2e, fluid rows %.2e, received - held %.2e, turn %.2e\n", s,
                   (r - pc.predicted()).norm() / scale, pc.fluid_identity.norm() / scale,
-                  (pc.received - held).norm() / scale, q_term.norm() / scale);
+                  (pc.received - held).norm() / scale, turn.norm() / scale);
     // the linear balance, of m |v_0|
     const Vec<dim> dp = test::fluid_momentum_change<dim>(run.m, rho_f, run.fluid.porosity(), run.fluid.velocity(), u0);
     rec.momentum = std::max(rec.momentum, (dp + mass * dv).norm() / (mass * cl.v.norm()));
     worst(rec.largest_r, r / scale);
     worst(rec.kick, pc.kick / scale);
-    worst(rec.cluster, q_term / scale);
+    worst(rec.cluster, turn / scale);
     const test::AngularParts ps =
         test::angular_parts<dim>(run, stepper, rho_f, c, u0, v0, impulse, dt, Vec<dim>::Constant(0.3 * h), shares);
     worst(rec.linear, (ps.mass - pc.mass) / scale);
@@ -712,7 +689,7 @@ TEST(AngularBalanceOcm, FreeClusterBalancesWithItsRotationsBackwardEulerPart) {
       EXPECT_GT(r->cluster, 1e-3) << what;  // the rotational part is not small
     }
   }
-  // the kick booked without its rotational part: the identity misses by Q (what the stepper did before session 27)
+  // the kick booked without its rotational part dt beta_q dw x r_q: the identity misses by it
   const Record old2 = run_cluster<2>(cluster2(), PorosityMethod::overlap, 20, 0.005, false);
   const Record old3 = run_cluster<3>(cluster3(), PorosityMethod::overlap, 10, 0.01, false);
   std::printf(
@@ -721,13 +698,13 @@ TEST(AngularBalanceOcm, FreeClusterBalancesWithItsRotationsBackwardEulerPart) {
       old2.identity, old3.identity);
   EXPECT_GT(old2.identity, 1e-3);
   EXPECT_GT(old3.identity, 1e-3);
-  // the straight row's B is singular along its line, and Q has no part there (the pseudo-inverse drops round-off
-  // only; review RH3: measured 8e-17 of I |w_0|)
+  // the straight row's B is singular along its line (about its beta-weighted centre): its generalised mass I + dt B -
+  // m' [d]x^T [d]x stays positive definite (I > 0), nothing is dropped (session 27's pseudo-inverse is gone)
   const Record row3 = run_cluster<3>(cluster3(), PorosityMethod::centroid, 10, 0.01);
-  std::printf("[angular balance] 3D straight row: B's smallest eigenvalue %.1e of its largest, Q along the line %.1e\n",
-              row3.b_ratio, row3.dropped);
+  std::printf("[angular balance] 3D straight row: B's smallest eigenvalue %.1e of its largest, identity %.2e\n",
+              row3.b_ratio, row3.identity);
   EXPECT_LT(row3.b_ratio, 1e-12);
-  EXPECT_LT(row3.dropped, 1e-12);
+  EXPECT_LT(row3.identity, 1e-9);
 }
 
 // (a) Free clusters across periodic faces (review RH3, session 27), OCM and PCM, 20 steps of 5 ms (2D) and 10 of 10 ms

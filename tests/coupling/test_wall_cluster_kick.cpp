@@ -47,7 +47,6 @@
 // fails it (boundary impulse 1.0 / 1.0, split 8.5 / 26), and so does no turn (0.25 / 0.46, split 5.8 / 19).
 #include <gtest/gtest.h>
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -67,13 +66,13 @@ namespace {
 struct WallClusterRecord {
   double wall_velocity = 0.0;      // (a) largest |u| at the floor's nodes [m/s]
   double given_mismatch = 0.0;     // (b) largest |G_stepper - G_test| of the largest node impulse
-  double cluster_row = 0.0;        // (c) worst |dt T_F - dt T_h - sum r_q x I_q| of I |w_0|
+  double cluster_row = 0.0;        // (c) 2D: worst |dt T_F - sum r_q x I_q - I dw| of I |w_0|
   double split = 0.0;              // (c) worst |sum r_q x I_q - (free nodes' + floor's moments)| of I |w_0|
-  double inertia_row = 0.0;        // 2D: worst |I dw - dt T_h| of I |w_0|
+  double torque_row = 0.0;         // worst |dt T_F (the test's) - dt bodies.torque| of I |w_0|
   double linear = 0.0;             // (d) worst |dP_fluid + m dv_b + dt F_walls| of m |v_0|
   double floor_moment = 0.0;       // largest |sum_i r_i x G_i| of I |w_0|
   double floor_turn_moment = 0.0;  // largest |the turn's part of it| of I |w_0|
-  double q = 0.0;                  // largest |Q| of I |w_0|
+  double q = 0.0;                  // largest |sum r_q x dt beta_q dw x r_q| of I |w_0| (the kick's turn)
   double stiffness = 0.0;          // largest a
 };
 
@@ -160,53 +159,26 @@ WallClusterRecord wall_cluster(bool slip = false, bool with_turn_in_test = true)
     for (int i = 0; i < m.n_nodes(); ++i) held[std::size_t(i)] = fluid.velocity_constraint(i, frames[std::size_t(i)]);
     rec.stiffness = std::max(rec.stiffness, report.max_implicit_factor);
     const Vec<dim> dv = grains.bodies.v[b] - v_start;
-    Eigen::Vector3d held_torque = Eigen::Vector3d::Zero();  // dt T_h as a 3-vector
-    if constexpr (dim == 2) {
+    const Spin dw = grains.bodies.omega[b] - w_start;
+    Eigen::Vector3d held_torque = Eigen::Vector3d::Zero();  // dt T_F, the stepper's held torque (bodies.torque)
+    if constexpr (dim == 2)
       held_torque.z() = dt * grains.bodies.torque[b][0];
-      rec.inertia_row = std::max(
-          rec.inertia_row,
-          std::abs((grains.bodies.omega[b][0] - w_start[0]) / grains.bodies.inverse_inertia[b][0] - held_torque.z()) /
-              l0);
-    } else {
+    else
       held_torque = dt * grains.bodies.torque[b];
-    }
     const auto& beta = stepper.exchange_coefficients();
     const auto& xq = stepper.fluid_step_centres();
     const auto& fpq = stepper.pressure_force();
     const auto& ug = stepper.fluid_velocity_at_grains();
-    // Q and the turn (test_angular_balance_ocm_pc.cpp's run_cluster)
-    double beta_sum = 0.0;
-    Vec<dim> first = Vec<dim>::Zero(), weighted = Vec<dim>::Zero();
-    for (std::size_t q = 0; q < nq; ++q) {
-      beta_sum += beta[q];
-      first += beta[q] * (xq[q] - xb);
-      weighted += beta[q] * xq[q];
-    }
-    const Eigen::Vector3d q_term = dt * beta_sum / mass * held_torque - dt * test::moment(first, dv);
-    rec.q = std::max(rec.q, q_term.norm() / l0);
-    const Vec<dim> centroid = weighted / beta_sum;
-    Eigen::Matrix3d stiffness = Eigen::Matrix3d::Zero();
-    for (std::size_t q = 0; q < nq; ++q) {
-      Eigen::Vector3d r = Eigen::Vector3d::Zero();
-      r.head<dim>() = xq[q] - centroid;
-      stiffness += beta[q] * (r.squaredNorm() * Eigen::Matrix3d::Identity() - r * r.transpose());
-    }
-    Eigen::Vector3d turn_rate = Eigen::Vector3d::Zero();
-    {
-      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(stiffness);
-      const double largest = eigen.eigenvalues().cwiseAbs().maxCoeff();
-      for (int k = 0; k < 3; ++k)
-        if (eigen.eigenvalues()[k] > 1e-12 * largest)
-          turn_rate += eigen.eigenvectors().col(k) * (eigen.eigenvectors().col(k).dot(q_term) / eigen.eigenvalues()[k]);
-      turn_rate /= dt;
-    }
+    // the kick's impulses I_q = dt beta_q (dv_b + dw_b x r_q), r_q = x_q - x_b^n (test_cluster_rotation.cpp), the turn
+    // dt beta_q dw_b x r_q left out with with_turn_in_test = false
     std::vector<Vec<dim>> impulse(nq), turn_impulse(nq);
+    Eigen::Vector3d turn_moment = Eigen::Vector3d::Zero();
     for (std::size_t q = 0; q < nq; ++q) {
-      Eigen::Vector3d r = Eigen::Vector3d::Zero();
-      r.head<dim>() = xq[q] - centroid;
-      turn_impulse[q] = dt * beta[q] * Vec<dim>(turn_rate.cross(r).head<dim>());
+      turn_impulse[q] = dt * beta[q] * Dim<dim>::spin_cross(dw, Vec<dim>(xq[q] - xb));
       impulse[q] = dt * beta[q] * dv + (with_turn_in_test ? turn_impulse[q] : Vec<dim>::Zero());
+      turn_moment += test::moment(Vec<dim>(xq[q] - xb), turn_impulse[q]);
     }
+    rec.q = std::max(rec.q, turn_moment.norm() / l0);
     // the impulses over the P1 shares at x_q (the grains are mid-channel: no periodic node among them)
     const auto nodes_n = std::size_t(m.n_nodes());
     std::vector<double> spread(dim * nodes_n, 0.0), spread_turn(dim * nodes_n, 0.0);
@@ -266,7 +238,13 @@ WallClusterRecord wall_cluster(bool slip = false, bool with_turn_in_test = true)
       gave += dt * test::moment(Vec<dim>(xq[q] - xb), Vec<dim>(fpq[q] + beta[q] * (ug[q] - v0[q])));
       kicked += test::moment(Vec<dim>(xq[q] - xb), impulse[q]);
     }
-    rec.cluster_row = std::max(rec.cluster_row, (gave - held_torque - kicked).norm() / l0);
+    // the stepper's held torque is T_F itself (no factor: the cluster's step solves with its generalised mass), the
+    // test's dt T_F to round-off; 2D: what the cluster received, dt T_F - sum_q r_q x I_q, is I dw (its row of A summed
+    // over the sub-steps; 3D's explicit gyroscopic term and the world inertia's turn over the four sub-steps move it)
+    rec.torque_row = std::max(rec.torque_row, (gave - held_torque).norm() / l0);
+    if constexpr (dim == 2)
+      rec.cluster_row =
+          std::max(rec.cluster_row, std::abs(gave.z() - kicked.z() - dw[0] / grains.bodies.inverse_inertia[b][0]) / l0);
     rec.split = std::max(rec.split, (kicked - free_moment - floor_moment).norm() / l0);
     rec.floor_moment = std::max(rec.floor_moment, floor_moment.norm() / l0);
     rec.floor_turn_moment = std::max(rec.floor_turn_moment, floor_turn.norm() / l0);
@@ -285,14 +263,14 @@ void check(const WallClusterRecord& r, const char* name) {
   EXPECT_LT(r.given_mismatch, 1e-12);    // (b)
   EXPECT_LT(r.cluster_row, 1e-10);       // (c)
   EXPECT_LT(r.split, 1e-10);             // (c)
-  EXPECT_LT(r.inertia_row, 1e-10);       // 2D
+  EXPECT_LT(r.torque_row, 1e-10);        // (c)
   EXPECT_LT(r.linear, 1e-10);            // (d)
   std::printf(
-      "[cluster at a wall, %s] a %.1f, |Q| %.3g, the floor's moment %.3g (its turn part %.3g) of I |w_0|; floor |u| "
-      "%.1e m/s, boundary impulse vs the shares %.1e, cluster row %.1e, split %.1e, I dw - dt T_h %.1e (of I |w_0|), "
+      "[cluster at a wall, %s] a %.1f, the turn's moment %.3g, the floor's moment %.3g (its turn part %.3g) of I |w_0|; floor |u| "
+      "%.1e m/s, boundary impulse vs the shares %.1e, cluster row %.1e, split %.1e, dt T_F vs the held %.1e (of I |w_0|), "
       "linear %.1e of m |v_0|\n",
       name, r.stiffness, r.q, r.floor_moment, r.floor_turn_moment, r.wall_velocity, r.given_mismatch, r.cluster_row,
-      r.split, r.inertia_row, r.linear);
+      r.split, r.torque_row, r.linear);
 }
 
 }  // namespace
@@ -314,10 +292,9 @@ TEST(WallClusterKick, WithoutTheTurnTheFloorsImpulseAndTheClusterRowDoNotClose) 
   const WallClusterRecord r2 = wall_cluster<2>(false, false), r3 = wall_cluster<3>(false, false);
   EXPECT_GT(r2.given_mismatch, 1e-3);
   EXPECT_GT(r3.given_mismatch, 1e-3);
-  EXPECT_GT(r2.cluster_row, 1e-2);
-  EXPECT_GT(r3.cluster_row, 1e-2);
+  EXPECT_GT(r2.cluster_row, 1e-2);  // (2D only: 3D has no cluster row, the wall's impulse sees it)
   std::printf(
       "[cluster at a wall, the test's kick without the turn] boundary impulse vs the shares %.2e / %.2e, "
-      "cluster row %.2e / %.2e (2D / 3D)\n",
-      r2.given_mismatch, r3.given_mismatch, r2.cluster_row, r3.cluster_row);
+      "cluster row %.2e (2D)\n",
+      r2.given_mismatch, r3.given_mismatch, r2.cluster_row);
 }

@@ -731,13 +731,12 @@ class CoupledStepper {
   std::vector<Spin> body_omega_start_;
   std::vector<double> correction_impulse_, fluid_node_mass_, nodal_pressure_gradient_;
   std::vector<Point> wheel_dv_;  // per fixed group: a wheel's centre velocity change along its free axes
-  // A free cluster's rotational part (give_backward_euler_impulse): per body its centre at the step's start, the
-  // beta-weighted centre of its grains and the turn dw' whose impulses dt beta_q dw' x (x_q - that centre) return the
-  // part of its torque that hold_forces' 1 / (1 + a) took.
-  std::vector<Point> body_position_start_, cluster_centre_;
-  std::vector<Spin> cluster_turn_;
-  std::vector<double> cluster_beta_;  // per body: sum_q beta_q over its grains (-1: a grain the kick leaves out)
-  std::vector<Eigen::Matrix<double, Dim<dim>::n_spin, Dim<dim>::n_spin>> cluster_stiffness_;  // per body: B
+  // Per body its centre at the step's start (give_backward_euler_impulse: a free cluster's arms r_q = x_q - x_b^n).
+  std::vector<Point> body_position_start_;
+  // Per body (hold_forces, free clusters with implicit drag): s = sum_q beta_q r_q and B = sum_q beta_q [r_q]x^T
+  // [r_q]x over its grains (arms from its centre at the step's start).
+  std::vector<Point> cluster_first_;
+  std::vector<Eigen::Matrix<double, Dim<dim>::n_spin, Dim<dim>::n_spin>> cluster_stiffness_;
   // Per node (give_backward_euler_impulse): the kick's part that its velocity condition passed to the boundary
   // [N s], the number of its prescribed directions (fluid::Solver::velocity_constraint) and the node whose
   // velocity it follows (itself, or a periodic image's representative).

@@ -4,7 +4,6 @@
 // of a periodic node as one node; at a node with a velocity condition, to its boundary's force). A member of
 // CoupledStepper moved out of coupled_stepper.cpp as it was (session 25), instantiated below for 2D and 3D.
 
-#include <Eigen/Eigenvalues>
 #include <cstddef>
 #include <vector>
 
@@ -52,74 +51,16 @@ void CoupledStepper<dim>::give_backward_euler_impulse(double dt) {
       if (!motion->free[static_cast<std::size_t>(c)]) dv[c] = 0.0;
     wheel_dv_[static_cast<std::size_t>(group)] = dv;
   }
-  // A free cluster (a body of several grains, not fixed; session 27, tests/coupling/test_angular_balance_ocm_pc.cpp):
-  // hold_forces holds its torque T_F = sum_q r_q x F_q (r_q = x_q - x_b at the step's start) as T_h = T_F / (1 + a),
-  // a = dt sum_q beta_q / m the translation's implicit factor, and the kick below returns dt beta_q dv_b, whose moment
-  // about x_b is dt s x dv_b (s = sum_q beta_q r_q): the fluid gave dt T_F - dt s x dv_b about x_b, the cluster took
-  // dt T_h (its angular momentum change), and the rest, Q = dt (a T_h - s x dv_b), was in neither (until session 27:
-  // 1.9 times the cluster's angular momentum in a step of the test, a = 2.7). Q goes to the fluid as a turn dw' about
-  // the grains' beta-weighted centre x_beta: the impulses dt beta_q dw' x (x_q - x_beta) sum to zero (the linear
-  // exchange is unchanged) and their moment is dt B dw', B = sum_q beta_q (|r'_q|^2 - r'_q r'_q^T) (2D: sum beta
-  // |r'|^2), r'_q = x_q - x_beta, so dw' = B^+ Q / dt (the pseudo-inverse in 3D: a straight cluster's torque has no
-  // part along its line, nor has Q; a nearly straight one, B's smallest eigenvalue under 1e-12 of its largest, loses
-  // Q's small part along its line: 2.6e-9 of its angular momentum at most in the test, review RH3). x_q are the
-  // grains' own positions (its centre plus their offsets, not wrapped into a periodic box): the arms are the
-  // cluster's own across a periodic face. The cluster's rotation itself is unchanged (its implicit factor stays the
-  // translation's: the open "implicit rotation of clusters", docs/coupling.md). Single grains (no arms, no torque) and
-  // bodies with a grain the kick leaves out are skipped.
-  const std::size_t n_bodies = g.n_bodies();
-  using SpinMatrix = Eigen::Matrix<double, Dim<dim>::n_spin, Dim<dim>::n_spin>;
-  cluster_turn_.assign(n_bodies, Spin::Zero());
-  cluster_centre_.assign(n_bodies, Point::Zero());
-  cluster_beta_.assign(n_bodies, 0.0);
-  cluster_stiffness_.assign(n_bodies, SpinMatrix::Zero());
-  const auto kicked = [&](std::size_t q) {
-    return !(beta_resolved_[q] > 0.0 || shell_blend_[q] > 0.0 || shell_target_[q] > 0.0 || beta_stiff_[q] == 0.0);
-  };
-  for (std::size_t q = 0; q < x_.size(); ++q) {
-    const auto b = static_cast<std::size_t>(g.particles.body[q]);
-    if (g.bodies.fixed[b] || g.bodies.n_particles[b] < 2 || cluster_beta_[b] < 0.0) continue;
-    if (!kicked(q)) {
-      cluster_beta_[b] = -1.0;
-      continue;
-    }
-    cluster_beta_[b] += beta_stiff_[q];
-    cluster_centre_[b] += beta_stiff_[q] * x_[q];
-  }
-  for (std::size_t b = 0; b < n_bodies; ++b)
-    if (cluster_beta_[b] > 0.0) cluster_centre_[b] /= cluster_beta_[b];
-  for (std::size_t q = 0; q < x_.size(); ++q) {
-    const auto b = static_cast<std::size_t>(g.particles.body[q]);
-    if (g.bodies.fixed[b] || !(cluster_beta_[b] > 0.0)) continue;
-    const Point r = x_[q] - cluster_centre_[b];
-    for (int k = 0; k < Dim<dim>::n_spin; ++k)
-      cluster_stiffness_[b].col(k) +=
-          beta_stiff_[q] * Dim<dim>::cross_to_spin(r, Dim<dim>::spin_cross(Spin(Spin::Unit(k)), r));
-    // Q's cross term: -dt s x dv_b, s = sum_q beta_q (x_q - x_b) (the arms of hold_forces)
-    cluster_turn_[b] -=
-        dt * beta_stiff_[q] *
-        Dim<dim>::cross_to_spin(Point(x_[q] - body_position_start_[b]), Point(g.bodies.v[b] - body_velocity_start_[b]));
-  }
-  for (std::size_t b = 0; b < n_bodies; ++b) {
-    if (g.bodies.fixed[b] || !(cluster_beta_[b] > 0.0)) continue;
-    const SpinMatrix& stiffness = cluster_stiffness_[b];
-    const double largest = stiffness.cwiseAbs().maxCoeff();
-    if (!(largest > 0.0)) {  // its grains at one point: no arms
-      cluster_turn_[b] = Spin::Zero();
-      continue;
-    }
-    const Spin q_term = cluster_turn_[b] + dt * implicit_factor_[b] * g.bodies.torque[b];  // Q
-    if constexpr (dim == 2) {
-      cluster_turn_[b] = q_term / (dt * stiffness(0, 0));
-    } else {
-      const Eigen::SelfAdjointEigenSolver<SpinMatrix> eigen(stiffness);
-      Spin turn = Spin::Zero();
-      for (int k = 0; k < 3; ++k)
-        if (eigen.eigenvalues()[k] > 1e-12 * largest)
-          turn += eigen.eigenvectors().col(k) * (eigen.eigenvectors().col(k).dot(q_term) / eigen.eigenvalues()[k]);
-      cluster_turn_[b] = turn / dt;
-    }
-  }
+  // A free cluster (a body of several grains, not fixed; hold_forces, GrainSystem::implicit_cluster; session 28): its
+  // implicit step took the drag's backward-Euler part theta dt K dV, K = sum_q beta_q J_q^T J_q, J_q dV = dv_b + dw_b x
+  // r_q (r_q = x_q - x_b^n, the arms hold_forces used; theta = 1 here), exactly (the generalised mass M + theta dt K,
+  // its contacts included): grain q's drag changed by -beta_q J_q dV over the step, so the fluid gets dt beta_q (dv_b
+  // + dw_b x r_q) at grain q, and the cluster's momentum and its angular momentum about x_b^n change by what the fluid
+  // loses (the wheels' rule, below). (Session 27 held the torque with the translation's 1 / (1 + a) and returned the
+  // part it took, Q = dt (a T_h - s x dv_b), as a turn about the grains' beta-weighted centre: replaced.) x_q are the
+  // grains' own positions (its centre plus their offsets, not wrapped into a periodic box): the arms are the cluster's
+  // own across a periodic face. Single grains (no arms) and bodies without the implicit rotation keep dt beta_q dv_b.
+  const bool clusters = g.implicit_cluster.size() == g.n_bodies();
   correction_impulse_.assign(dim * n_nodes, 0.0);
   boundary_impulse_.assign(dim * n_nodes, 0.0);
   bool any = false;
@@ -144,8 +85,9 @@ void CoupledStepper<dim>::give_backward_euler_impulse(double dt) {
         for (int c = 0; c < dim; ++c)
           if (!motion->free[static_cast<std::size_t>(c)]) change[c] = 0.0;
       }
-    } else if (cluster_beta_[b] > 0.0) {  // a free cluster's rotational part (above)
-      change += Dim<dim>::spin_cross(cluster_turn_[b], Point(x_[q] - cluster_centre_[b]));
+    } else if (clusters && g.implicit_cluster[b]) {  // a free cluster's rotational part (above)
+      change += Dim<dim>::spin_cross(Spin(g.bodies.omega[b] - body_omega_start_[b]),
+                                     Point(x_[q] - body_position_start_[b]));
     }
     const Point impulse = dt * beta_stiff_[q] * change;
     for (int k = share_offsets_[q]; k < share_offsets_[q + 1]; ++k) {

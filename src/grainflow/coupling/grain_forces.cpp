@@ -209,9 +209,34 @@ void CoupledStepper<dim>::hold_forces(double dt, double theta, const std::vector
   // taken implicitly: potential flow's c_a rho_f V_g (c_a = 1 for a cylinder, 1/2 for a sphere).
   added_mass_body_.assign(n_bodies, 0.0);
   const double mu = fluid_->parameters().viscosity;
+  // Free clusters (bodies of >= 2 grains, not fixed) with implicit drag: their rotation's backward Euler (below) needs
+  // s = sum_q beta_q r_q and B = sum_q beta_q [r_q]x^T [r_q]x (2D: sum_q beta_q |r_q|^2), r_q = x_q - x_b the arms at
+  // the step's start (`centres`: the corrector's too, as the rotating sets' stiffness, hold_driven_sets).
+  using SpinMatrix = typename grains::GrainSystem<dim>::SpinMatrix;
+  bool any_cluster = false;
+  if (parameters_.implicit_grain_drag)
+    for (std::size_t b = 0; b < n_bodies && !any_cluster; ++b)
+      any_cluster = !bodies.fixed[b] && bodies.n_particles[b] >= 2;
+  if (any_cluster) {
+    cluster_first_.assign(n_bodies, Point::Zero());
+    cluster_stiffness_.assign(n_bodies, SpinMatrix::Zero());
+    g.implicit_cluster.assign(n_bodies, 0);
+    g.implicit_cluster_cross.assign(n_bodies, Point::Zero());
+    g.implicit_cluster_rotation.assign(n_bodies, SpinMatrix::Zero());
+  } else {
+    g.implicit_cluster.clear();
+    g.implicit_cluster_cross.clear();
+    g.implicit_cluster_rotation.clear();
+  }
   for (std::size_t q = 0; q < n; ++q) {
     const auto b = static_cast<std::size_t>(g.particles.body[q]);
     bodies.force[b] += force_[q];
+    if (any_cluster && !bodies.fixed[b] && bodies.n_particles[b] >= 2) {
+      const Point r = centres[q] - bodies.x[b];
+      cluster_first_[b] += beta_stiff_[q] * r;
+      for (int k = 0; k < D::n_spin; ++k)  // column k: r x (e_k x r) = (|r|^2 1 - r r^T) e_k (2D: |r|^2)
+        cluster_stiffness_[b].col(k) += beta_stiff_[q] * D::cross_to_spin(r, D::spin_cross(Spin(Spin::Unit(k)), r));
+    }
     // The corrector's held torque: the mean force at the mean of the start's and the predicted lever arms
     // about the body's centre (as hold_driven_sets' for a rotating set; hpp). A single grain's arms are 0
     // at both ends (its centre is its body's), so its torque is unchanged bit for bit.
@@ -242,6 +267,23 @@ void CoupledStepper<dim>::hold_forces(double dt, double theta, const std::vector
       const double k = theta * a + (bodies.fixed[b] ? 0.0 : added_mass_body_[b] * inverse_mass);
       bodies.force[b] = (bodies.force[b] - k * m * g.gravity) / (1.0 + k);
       g.implicit_drag_factor[b] = k;  // the contacts' impulses see the same implicit drag (and added mass)
+      if (any_cluster && !bodies.fixed[b] && bodies.n_particles[b] >= 2) {
+        // A free cluster (file comment of grains::GrainSystem::implicit_cluster; docs/coupling.md, "A free
+        // cluster's rotation"): the drag on grain q at its velocity v + w x r_q, backward Euler with weight theta,
+        // is the generalised stiffness K = sum_q beta_q J_q^T J_q, J_q = [1, -[r_q]x]: translation sum beta 1,
+        // rotation B, cross -[s]x, s = sum_q beta_q r_q (zero only when the grains' beta-weighted centre is the
+        // mass centre). (M + theta dt K) dV = dt (G + F(V^n), T_F) + sum J^T R is solved exactly on the grain side
+        // (step.cpp: the rigid body of mass m' and inertia J' about x + C / m'), so the torque T_F is held as it is
+        // (no factor) and the cluster gets C = theta dt s and theta dt B (plus the resolved grains' rotational
+        // stiffness, isotropic, as for a single grain below). The held force is the translation's as before.
+        g.implicit_cluster[b] = 1;
+        g.implicit_cluster_cross[b] = theta * dt * cluster_first_[b];
+        g.implicit_cluster_rotation[b] =
+            theta * dt * (cluster_stiffness_[b] + rotation_body_[b] * SpinMatrix::Identity());
+        continue;
+      }
+      // A single grain (its arms are 0: K has no cross term and no B): its torque, the resolved part's only, divided
+      // by 1 + theta (a + a_rotation) as before (bit for bit).
       const double a_rotation = bodies.fixed[b] ? 0.0 : dt * rotation_body_[b] * bodies.inverse_inertia[b].maxCoeff();
       bodies.torque[b] /= (1.0 + theta * (a + a_rotation));
     }

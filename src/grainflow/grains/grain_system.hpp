@@ -612,6 +612,23 @@ class GrainSystem {
   // [C^T, I (1 + theta b)]], solved exactly (fixed_sets.cpp, begin_fixed_motions and the contacts at the
   // point where A is block diagonal). Set by the coupling before every step, not state; empty: none.
   std::vector<Vec> implicit_drag_cross;
+  // A free cluster (a body of several grains) in a fluid with implicit drag (coupling/grain_forces.cpp, hold_forces;
+  // docs/coupling.md, "A free cluster's rotation"): the drag's backward Euler on its rigid motion V = (v, w) is the
+  // generalised mass A = [[m' 1, -[C]x], [[C]x, I' ]] (3D; 2D: [[m' 1, C_perp], [C_perp^T, I']]), m' = m (1 + theta
+  // a) (1 / effective inverse mass, implicit_drag_factor), C = theta dt sum_q beta_q r_q (implicit_cluster_cross,
+  // kg m; r_q the grains' arms from its centre of mass at the step's start), I' = I + theta dt B
+  // (implicit_cluster_rotation, kg m^2: B = sum_q beta_q [r_q]x^T [r_q]x in the world frame plus the resolved
+  // grains' rotational stiffness; 2D: sum_q beta_q |r_q|^2). About the point x + d, d = C / m', A is block diagonal,
+  // diag(m' 1, J'), J' = I' - m' [d]x^T [d]x (2D: I' - m' |d|^2), positive definite: each sub-step moves the cluster
+  // as a rigid body of mass m' and inertia J' about x + d (its free velocity, its contacts' lever arms and inverse
+  // masses), which is the exact solve of A dV = h (G + F) + sum J^T R (step.cpp, compute_free_velocity and
+  // substep). Per body; implicit_cluster flags the bodies that take it (free bodies of >= 2 grains with a > 0); all
+  // three empty, or a body not flagged: the plain rigid body (single grains always). Set by the coupling before
+  // every step, not state (not saved).
+  using SpinMatrix = Eigen::Matrix<double, D::n_spin, D::n_spin>;
+  std::vector<unsigned char> implicit_cluster;
+  std::vector<Vec> implicit_cluster_cross;
+  std::vector<SpinMatrix> implicit_cluster_rotation;
   SolverParameters parameters;
   // Two independent contact updates at once in the 3D sweep (solve_contacts, update_pair): exact (the
   // same iterates bit for bit), so not a solver parameter and not saved; false only to test that.
@@ -822,6 +839,15 @@ class GrainSystem {
   std::vector<WorldInertia> world_inverse_inertia_;  // 0 for fixed bodies
   std::vector<double> effective_inverse_mass_;       // 0 for fixed bodies
   std::vector<double> scalar_inverse_inertia_;       // s where the world inverse inertia is s I, else NaN
+  // Free clusters with the implicit drag's rotation (implicit_cluster): per body the shift d = C / m' of the point
+  // about which its generalised mass is block diagonal (update_world_inertia; 0 elsewhere), and whether any body
+  // takes that path this sub-step. Its contacts' lever arms are taken from x + d and its velocity is that point's,
+  // v + w x d, from compute_free_velocity to the end of the solve (shift_cluster_arms, unshift_clusters).
+  std::vector<Vec> cluster_shift_;
+  bool any_cluster_shift_ = false;
+  bool takes_cluster_path(std::size_t b) const { return any_cluster_shift_ && implicit_cluster[b] != 0; }
+  void shift_cluster_arms(double sign);  // the clusters' contacts' arms in sweep_ moved by sign d (step.cpp)
+  void unshift_clusters();               // after the solve: arms back from x, v = v_d - w x d (step.cpp)
   std::vector<Vec> particle_x_;
   std::vector<Vec> free_v_;          // v* and w* of the sub-step, before any impulse (Anderson mixing)
   std::vector<Spin> free_omega_;

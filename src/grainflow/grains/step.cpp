@@ -178,6 +178,60 @@ void GrainSystem<dim>::update_world_inertia() {
       }
     }
   }
+  // A free cluster with the implicit drag's rotation (implicit_cluster; grain_system.hpp): its generalised mass A =
+  // [[m' 1, -[C]x], [[C]x, I + theta dt B]] is block diagonal about x + d, d = C / m', with the inertia J' = I +
+  // theta dt B - m' [d]x^T [d]x there (2D: I + theta dt B - m' |d|^2): the contacts and the free velocity see the
+  // inverse mass 1 / m' (above) and J'^-1, I the body's inertia in the world frame of this sub-step, B and C those of
+  // the step's start (held over its sub-steps, as a and the held force). Only flagged bodies: single grains and dry
+  // runs never come here (any_cluster_shift_ false), their arithmetic as before bit for bit.
+  any_cluster_shift_ = implicit_drag && implicit_cluster.size() == nb && implicit_cluster_cross.size() == nb &&
+                       implicit_cluster_rotation.size() == nb &&
+                       std::any_of(implicit_cluster.begin(), implicit_cluster.end(), [](unsigned char c) { return c; });
+  if (!any_cluster_shift_) return;
+  cluster_shift_.assign(nb, Vec::Zero());
+  for (std::size_t b = 0; b < nb; ++b) {
+    if (!implicit_cluster[b] || bodies.fixed[b] || bodies.n_particles[b] < 2) {
+      implicit_cluster[b] = 0;
+      continue;
+    }
+    const double m_eff = (1.0 + implicit_drag_factor[b]) / bodies.inverse_mass[b];  // m' = m (1 + k)
+    const Vec d = implicit_cluster_cross[b] / m_eff;
+    cluster_shift_[b] = d;
+    if constexpr (dim == 2) {
+      const double inertia = 1.0 / bodies.inverse_inertia[b][0] + implicit_cluster_rotation[b](0, 0) - m_eff * d.squaredNorm();
+      world_inverse_inertia_[b](0, 0) = 1.0 / inertia;
+    } else {
+      const Vec3& ii = bodies.inverse_inertia[b];
+      const Eigen::Matrix3d r = bodies.q[b].toRotationMatrix();
+      const Eigen::Matrix3d inertia = r * ii.cwiseInverse().asDiagonal() * r.transpose() + implicit_cluster_rotation[b] -
+                                      m_eff * (d.squaredNorm() * Eigen::Matrix3d::Identity() - d * d.transpose());
+      world_inverse_inertia_[b] = inertia.inverse();
+    }
+  }
+}
+
+// A free cluster's contacts between the detection and the set-up (substep): each lever arm from x + d instead of x
+// (sign -1: r - d), so that the sweeps, with the inverse mass 1 / m', the inverse inertia J'^-1 and the body's velocity
+// at x + d (compute_free_velocity), solve with its generalised mass A exactly; sign +1 puts them back (unshift_clusters).
+// A wall contact's rb is the wall's velocity, not an arm: only a body's side moves.
+template <int dim>
+void GrainSystem<dim>::shift_cluster_arms(double sign) {
+  const std::size_t nc = contacts_.size();
+  for (std::size_t c = 0; c < nc; ++c) {
+    const int a = contacts_.body_a[c], b = contacts_.body_b[c];
+    if (implicit_cluster[std::size_t(a)]) sweep_[c].ra += sign * cluster_shift_[std::size_t(a)];
+    if (b >= 0 && implicit_cluster[std::size_t(b)]) sweep_[c].rb += sign * cluster_shift_[std::size_t(b)];
+  }
+}
+
+// After the solve (substep): the clusters' contacts' arms back from their centres of mass (the contact arrays read
+// them again, copy_solver_data) and each cluster's velocity back to its centre of mass's, v = v_d - w x d.
+template <int dim>
+void GrainSystem<dim>::unshift_clusters() {
+  shift_cluster_arms(1.0);
+  contacts_solver_data_stale_ = true;
+  for (std::size_t b = 0; b < bodies.size(); ++b)
+    if (implicit_cluster[b]) bodies.v[b] -= D::spin_cross(bodies.omega[b], cluster_shift_[b]);
 }
 
 template <int dim>
@@ -366,9 +420,11 @@ bool GrainSystem<dim>::substep(double h, StepReport& report, double& residual) {
           at_rest_ = false;
     }
   }
+  if (any_cluster_shift_) shift_cluster_arms(-1.0);  // free clusters' arms from x + d (update_world_inertia)
   setup_contacts(h, tol);
   setup_driven_contacts();  // fixed sets with free axes (fixed_sets.cpp)
   const int it = solve_contacts(h, tol, report, residual);
+  if (any_cluster_shift_) unshift_clusters();
   finish_driven_sets();
   return it <= parameters.max_iterations;
 }
@@ -379,6 +435,29 @@ void GrainSystem<dim>::compute_free_velocity(double h) {
 #pragma omp parallel for schedule(static) if (nb > parallel_threshold)
   for (long b = 0; b < nb; ++b) {
     if (bodies.fixed[b]) continue;
+    if (takes_cluster_path(std::size_t(b))) {
+      // A free cluster with the implicit drag's rotation (update_world_inertia): the rigid body of mass m' and inertia
+      // J' about x + d. Its velocity there, v_d = v + w x d, gets h f / m', f = m g + F the weight and the fluid's
+      // force (m' (g + F_h / m), F_h the held force (F - k m g) / (1 + k)), and w gets h J'^-1 (T - d x f) (T the
+      // fluid's torque about x, unheld, and the gyroscopic term): A dV = h (G + F) solved exactly. The solve keeps
+      // v_d; unshift_clusters gives the centre of mass's back.
+      const Vec& d = cluster_shift_[std::size_t(b)];
+      bodies.v[b] += D::spin_cross(bodies.omega[b], d);
+      const Vec acceleration = gravity + bodies.inverse_mass[b] * bodies.force[b];  // f / m'
+      bodies.v[b] += h * acceleration;
+      const Vec f = acceleration / effective_inverse_mass_[b];
+      Spin dw = world_inverse_inertia_[b] * Spin(bodies.torque[b] - D::cross_to_spin(d, f));
+      if constexpr (dim == 3) {
+        const Vec3& ii = bodies.inverse_inertia[b];
+        if (!(ii[0] == ii[1] && ii[1] == ii[2])) {
+          const Eigen::Matrix3d r = bodies.q[b].toRotationMatrix();
+          const Vec3 lb = (r.transpose() * bodies.omega[b]).cwiseQuotient(ii);
+          dw -= world_inverse_inertia_[b] * bodies.omega[b].cross(r * lb);
+        }
+      }
+      bodies.omega[b] += h * dw;
+      continue;
+    }
     bodies.v[b] += h * (gravity + bodies.inverse_mass[b] * bodies.force[b]);
     Spin dw = world_inverse_inertia_[b] * bodies.torque[b];
     if constexpr (dim == 3) {
