@@ -61,26 +61,25 @@
 // met to round-off and the fluid solve's relative residual (1e-12, fluid/linear_solver.hpp); the shares' first moment
 // 1e-12 of h and the test's u*(x_q) against the stepper's 1e-12 of |u| (round-off); the cluster's linear balance 1e-10
 // of m |v_0| (test_momentum.cpp's).
-// Measured (2026-12-16; OCM 2D rotor, 3D rotor, 2D cluster, 3D cluster (a straight row); PCM in brackets): the
-// identity 1.6e-12, 5.5e-13, 8.3e-13, 1.7e-13 (2.1e-12, 6.4e-13, 4.9e-13, 1.9e-13); |R_1| of the rotors 1.7e-16,
-// 4.3e-16; K up to 3.4e-16; |xbar - r| 3.5e-15 h at most; D 0.345, 0.093, 0.418, 0.037 (0.328, 0.091, 0.418, 0.039):
-// OCM's D is PCM's within 5 %, nearly all of R again (R 0.336, 0.105, 0.442, 0.047); the clusters' Q up to 1.9 and
-// 0.98 of I |w_0| (their first step, a 2.7 and 1.7), their linear balance 4.6e-13, 3.1e-13. The predictor-corrector
+// Measured (2026-12-16; OCM 2D rotor, 3D rotor; PCM in brackets): the identity 1.6e-12, 5.5e-13 (2.1e-12, 6.4e-13);
+// |R_1| of the rotors 1.7e-16, 4.3e-16; K up to 3.4e-16; |xbar - r| 3.5e-15 h at most; D 0.345, 0.093 (0.328, 0.091):
+// OCM's D is PCM's within 5 %, nearly all of R again (R 0.336, 0.105). The free clusters (session 28, booked with the
+// impulses dt beta_q (dv_b + dw_b x r_q); 2D, 3D straight row, OCM (PCM)): identity 6.1e-13, 2.3e-13 (1.0e-12,
+// 2.0e-13), D 0.418, 0.037 (0.418, 0.039), R 0.442, 0.047, the kick's rotational part up to 2.0 and 0.99 of I |w_0|
+// (a 2.7 and 1.7), their linear balance 3.9e-13, 3.3e-13; booked without dw_b x r_q the identity misses by 2.8, 1.1
+// (asserted to fail). The predictor-corrector
 // (2D, 3D; 10 ms): the identity 1.6e-12, 1.9e-13; |R_1| 0.35, 0.16 of dt T (not exact from rest: no kick); E up to
 // 0.33, 0.16 (its fluid velocity part 0.23, 0.035, the grains' velocity 0.26, 0.15, the pressure 1.5e-2, 4.1e-3, the
 // arms 1.9e-4, 4.0e-6), D up to 0.29, 0.091; the drag rows' fit 4.4e-16, 1.1e-15; over 0.1 s the summed E falls as dt
 // (0.192, 0.093, 0.041 of T t at 10, 5, 2.5 ms: ratios 2.07, 2.24) and D does not (0.185, 0.202, 0.208 of dt T).
-// Review RH3 (session 27): the clusters across periodic faces (2D about the corner, 3D bent, B's smallest eigenvalue
-// 0.52 of its largest; grains outside the box): identity 2.5e-13, 5.1e-14 (OCM), 4.0e-13, 1.4e-13 (PCM), linear
-// balance 1.2e-13, 1.1e-13, Q 1.5, 0.97; the straight row's Q along its line 7e-18 of I |w_0| (B's eigenvalue there
-// -1.9e-16 of its largest). A nearly straight row (its second sphere 1-3 nm off the line of 3.6 mm: B's smallest
-// eigenvalue 1e-13 to 8e-13 of its largest, under the pseudo-inverse's 1e-12) has Q's part along the line dropped,
-// measured 8.7e-10 to 2.6e-9 of I |w_0|, which the identity then misses by exactly that (not asserted; a smaller
-// threshold, 1e-15, made it worse, 3e-8: the small eigenvalue's round-off). The predictor-corrector's held force
-// against the states' trapezoid 6.7e-17, 1.7e-17. Breaking it: the cluster's turn arms through the box's images
-// (x_q wrapped into the box) fails only the periodic test (identity 2.2, 1.1); the corrector's pressure force
-// F_p^{n+1} instead of the mean fails the trapezoid (0.12, 0.50) and the identity (1.4e-2, 4.0e-3), where the test
-// before the review passed (1.5e-12).
+// Review RH3 (session 27), rebooked in session 28: the clusters across periodic faces (2D about the corner, 3D bent,
+// B's smallest eigenvalue 0.52 of its largest; grains outside the box): identity 1.7e-13, 4.4e-14 (OCM), 4.4e-13,
+// 1.8e-13 (PCM), linear balance 1.0e-13 to 2.5e-13, the kick's rotational part 1.5, 0.95; the straight row (B
+// singular along its line, its eigenvalue there -2.8e-16 of its largest) needs no pseudo-inverse any more: its
+// generalised mass I + dt B - m' [d]x^T [d]x is positive definite (identity 2.0e-13). The predictor-corrector's held
+// force against the states' trapezoid 6.7e-17, 1.7e-17. Breaking it: the corrector's pressure force F_p^{n+1} instead
+// of the mean fails the trapezoid (0.12, 0.50) and the identity (1.4e-2, 4.0e-3), where the test before the review
+// passed (1.5e-12).
 // The predictor-corrector with OCM shares (session 27, helper H7; AngularBalancePredictorCorrector.
 // RotorsBalanceWithOverlapSharesIn2DAnd3D): (**) with the overlap shares at x* in D, u^{n+1}(x*) and the drag rows'
 // fit, the pressure force -V_q sum_e f_qe grad p_e from the overlap fractions (no exact_momentum: no adjoint), the
@@ -89,12 +88,11 @@
 // 8.6e-17; the fit 6.5e-16, 4.5e-16. Breaking it (each fails): in grain_forces.cpp the grains' pressure force from the
 // first overlapped element only (the PCM tests pass): trapezoid 9.6e-3, 0.19, identity 4.6e-3, 4.8e-4; in the test the
 // OCM corrector booked with PCM shares: identity 6.7e-2, 1.1e-2, fit 5.1e-2, 7.3e-2.
-// Breaking it (each fails): in exact_momentum.cpp the cluster's turn without its cross term -dt s x dv_b (identity
-// 0.16, 0.043), the turn about x_b instead of x_beta (0.059; the linear balance 0.17), no turn at all (the stepper
-// before session 27: 2.65, 1.06), the rotor's kick arm moved by 0.1 mm (0.069, 7.4e-3, |R_1| 2.2e-2); in
-// hold_driven_sets the corrector's torque at the start's arms (1.7e-4, 9.5e-7); the corrector's drag weight theta = 1
-// (0.40, 0.29); in the test: E left out (0.33, 0.16), the set's torque at the start's arms (1.7e-4, 3.9e-6), the OCM
-// rotors booked with PCM shares (7.2e-2, 8.2e-3).
+// Breaking it (each fails): in exact_momentum.cpp the clusters' kick without dw_b x r_q (session 28: identity 2.8,
+// 1.1, 2.2, 1.0 for the 2D, 3D row, corner and bent clusters; linear balance 0.18, 0.12, 0.27, 0.084), the rotor's kick
+// arm moved by 0.1 mm (0.069, 7.4e-3, |R_1| 2.2e-2); in hold_driven_sets the corrector's torque at the start's arms
+// (1.7e-4, 9.5e-7); the corrector's drag weight theta = 1 (0.40, 0.29); in the test: E left out (0.33, 0.16), the
+// set's torque at the start's arms (1.7e-4, 3.9e-6), the OCM rotors booked with PCM shares (7.2e-2, 8.2e-3).
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
@@ -670,7 +668,7 @@ TEST(AngularBalancePredictorCorrector, TrapezoidsLagFallsWithTheStep) {
 }
 
 // (a) The free clusters, OCM and PCM, 20 steps of 5 ms (2D) and 10 of 10 ms (3D): the identity with the kick's
-// rotational part, which is not small (without it, before session 27, the identity missed by Q: measured below).
+// rotational part dt beta_q dw_b x r_q, which is not small (without it the identity misses: measured below).
 TEST(AngularBalanceOcm, FreeClusterBalancesWithItsRotationsBackwardEulerPart) {
   for (const PorosityMethod porosity : {PorosityMethod::overlap, PorosityMethod::centroid}) {
     const std::string ocm = porosity == PorosityMethod::overlap ? "OCM" : "PCM";
@@ -731,6 +729,6 @@ TEST(AngularBalanceOcm, FreeClusterAcrossPeriodicFacesBalances) {
     }
     std::printf("[angular balance] %s 3D bent cluster: B's smallest eigenvalue %.3g of its largest\n", ocm.c_str(),
                 r3.b_ratio);
-    EXPECT_GT(r3.b_ratio, 0.01);  // not a straight row: all three directions of Q are returned
+    EXPECT_GT(r3.b_ratio, 0.01);  // not a straight row: B has full rank
   }
 }

@@ -1,27 +1,28 @@
 // exact_momentum's kick for a free cluster next to a no-slip wall (CoupledParameters::exact_momentum; docs/coupling.md
-// "How momentum is exchanged", *A free cluster's rotation* and *At a wall*; session 27, helper H7). Since session 27
-// the kick returns a free cluster's rotational backward-Euler part Q = dt (a T_h - s x dv_b) (a = dt sum_q beta_q / m,
-// s = sum_q beta_q (x_q - x_b^n), T_h the held torque bodies.torque) as a turn dw' about the grains' beta-weighted
-// centre x_beta, impulses I_q = dt beta_q (dv_b + dw' x (x_q - x_beta)), dw' = B^+ Q / dt, B = sum_q beta_q (|r'|^2 -
-// r' r'^T) (test_angular_balance_ocm_pc.cpp checks it in a periodic box). Since session 25 a node with a velocity
-// condition keeps it and its share of the kick goes to its boundary's force (test_wall_kick.cpp). Here the cluster's
-// grains lie in the first layer of elements above a no-slip floor, so that their node shares reach the floor's nodes,
-// and the turn's impulses meet that rule. What must hold, per step:
+// "How momentum is exchanged", *A free cluster's rotation* and *At a wall*; session 27, helper H7; rebooked session
+// 28). Since session 28 a free cluster's step is the exact backward Euler of its generalised mass (hold_forces,
+// GrainSystem::implicit_cluster; test_cluster_rotation.cpp) and the kick returns what it took from the drag, I_q = dt
+// beta_q (dv_b + dw_b x r_q), r_q = x_q - x_b^n (session 27's was a turn about the grains' beta-weighted centre
+// returning Q = dt (a T_h - s x dv_b)); the stepper's held torque bodies.torque is the fluid's T_F itself. Since
+// session 25 a node with a velocity condition keeps it and its share of the kick goes to its boundary's force
+// (test_wall_kick.cpp). Here the cluster's grains lie in the first layer of elements above a no-slip floor, so that
+// their node shares reach the floor's nodes, and the turn's impulses meet that rule. What must hold, per step:
 //   (a) the floor's nodes keep their velocity (0; the turn must not move them either), to 1e-12 m/s (a slip floor:
 //       u . n = 0, the kick's normal part passed on, its tangential part kept; the third test);
 //   (b) what the floor took, stepper.boundary_impulse(), is exactly the floor nodes' shares of the impulses I_q
 //       rebuilt by the test (P1 weights at x_q, brute force), the turn's included, to 1e-12 of the kick's largest
 //       node impulse (round-off of a few sums);
 //   (c) the cluster's angular row about x_b^n: the fluid step gave it dt T_F = dt sum_q r_q x (F_p,q + beta_q (u*(x_q)
-//       - v_q^n)) (r_q = x_q - x_b^n, u* the solve's field, stepper.fluid_velocity_at_grains), the cluster took dt T_h
-//       (2D: I dw, asserted), and the kick returned the rest:
-//         dt T_F - dt T_h = sum_q r_q x I_q = sum_{free a} r_a x K_a + sum_{floor i} r_i x G_i,
-//       K_a the free nodes' kick, G_i = boundary_impulse (sum_a s_qa r_a = r_q: P1 reproduces the arms), so the floor
-//       takes sum_i r_i x G_i of the moment the kick cannot give its held nodes; asserted to 1e-10 of I |w_0| (the
-//       identity is algebraic: a few sums at round-off ~1e-15 and the solve's 1e-12 residual; the same tolerance as
-//       test_angular_balance_ocm_pc.cpp's identities);
-//   (d) the linear balance with the walls' force: dP_fluid + m dv_b + dt (F_bottom + F_top) = 0 (the turn's impulses
-//       sum to zero; test_wall_kick.cpp's channel balance), to 1e-10 of m |v_0|.
+//       - v_q^n)) (u* the solve's field, stepper.fluid_velocity_at_grains), the stepper's held torque (asserted), and
+//       in 2D the cluster took I dw = dt T_F - sum_q r_q x I_q (its row of A over the sub-steps; in 3D the explicit
+//       gyroscopic term and the world inertia's turn over the four sub-steps move it: test_cluster_rotation.cpp
+//       checks it with one sub-step), and the kick's moment splits as sum_q r_q x I_q = sum_{free a} r_a x K_a +
+//       sum_{floor i} r_i x G_i, K_a the free nodes' kick, G_i = boundary_impulse (sum_a s_qa r_a = r_q: P1 reproduces
+//       the arms), so the floor takes sum_i r_i x G_i of the moment the kick cannot give its held nodes; asserted to
+//       1e-10 of I |w_0| (algebraic identities: a few sums at round-off ~1e-15 and the solve's 1e-12 residual; the
+//       same tolerance as test_angular_balance_ocm_pc.cpp's identities);
+//   (d) the linear balance with the walls' force: dP_fluid + m dv_b + dt (F_bottom + F_top) = 0 (test_wall_kick.cpp's
+//       channel balance), to 1e-10 of m |v_0|.
 // The fluid's own angular rows at the floor (its reactions' moment) are not checked: fluid::Solver gives the
 // boundary's force only (force(name)), no per-node reaction or moment.
 // The set-up: a channel 4 m wide, 8 cells (h = 0.5 m; Stokes, backward Euler, no gravity), periodic in x (and z), a
@@ -29,22 +30,14 @@
 // beta dt / m about 40, stiff), mid-channel in x (and z) so that no share reaches a periodic node, 0.1 to 0.4 m above
 // the floor, thrown at (0.5, -0.3(, 0.2)) m/s and spun at 5 rad/s (2D: an L; 3D: four spheres not in a line), six steps
 // of 50 ms.
-// (c)'s first equation is the cluster's row with the test's own impulses (Q's derivation against the stepper's held
-// torque and states); the second, with the stepper's boundary_impulse, and (b) are what see the stepper's kick at the
-// floor.
-// Measured (2026-12-16, 2D / 3D): a = 63 / 61; |Q| 54 / 73 of I |w_0| (the cluster's inertia is small against the
-// drag's arms), the floor's moment 24 / 58 of it, its turn part 10 / 33 (asserted > 1e-2: the turn reaches the floor;
-// |Q| asserted > 1e-1); floor |u| 0 m/s; boundary impulse against the shares 1.4e-16 / 6.1e-16; cluster row 1.3e-14 /
-// 2.1e-14; split 3.2e-15 / 1.5e-14; 2D I dw - dt T_h 4e-16; linear 1.8e-13 / 1.0e-13 of m |v_0|.
-// Breaking it (each fails, measured 2D / 3D): in exact_momentum.cpp no turn (main before session 27): boundary impulse
-// against the shares 0.34 / 0.99, split 10 / 33; the turn about x_b instead of x_beta: 0.12 / 0.14, split 1.5 / 5.0,
-// linear 6.9 / 6.8; the kick before session 25 (nothing passed on, written into the floor's nodes): floor |u| 4.9 /
-// 0.53 m/s, boundary impulse 1.0 / 1.0, split 24 / 58. In the test: the impulses without the turn (the fourth test):
-// boundary impulse 0.38 / 2.8, cluster row 54 / 73.
-// A slip floor (2D / 3D): |u . n| at its nodes 9e-25 / 1.5e-25 m/s, boundary impulse against the normal parts of the
-// shares 7.9e-17 / 2.7e-16, the floor's moment 3.3 / 29 (the turn's part 5.8 / 19), cluster row 1.3e-14 / 1.9e-14,
-// split 4.0e-15 / 2.4e-15, linear 1.1e-12 / 3.7e-13. Passing a slip node's whole share on (not its normal part)
-// fails it (boundary impulse 1.0 / 1.0, split 8.5 / 26), and so does no turn (0.25 / 0.46, split 5.8 / 19).
+// Measured (2026-12-16, session 28, 2D / 3D): a = 63 / 61; the kick's turn's moment 55 / 74 of I |w_0|, the floor's
+// moment 24 / 58, its turn part 8.9 / 34 (asserted > 1e-2: the turn reaches the floor; the turn's moment asserted >
+// 1e-1); floor |u| 0 m/s; boundary impulse against the shares 1.4e-16 / 1.6e-16; the cluster row (2D) 7.4e-15; split
+// 1.6e-15 / 1.4e-14; dt T_F against the held torque 3.2e-15 / 9.6e-15; linear 7.9e-14 / 9.8e-14 of m |v_0|. A slip
+// floor: |u . n| 1.5e-24 / 7.2e-26 m/s, boundary impulse against the normal parts of the shares 5.0e-17 / 1.1e-16, the
+// floor's moment 3.3 / 30 (the turn's part 5.3 / 20), cluster row 2.7e-14, split 6.0e-15 / 4.8e-15, linear 4.0e-12 /
+// 1.4e-13. In the test, the impulses without the turn (the fourth test): boundary impulse 0.99 / 0.83, cluster row 55
+// (2D). (Session 27's figures, with its turn about x_beta: docs/coupling.md's history.)
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -38,8 +38,11 @@
 //      is exactly backward Euler in the drag over dt:
 //        v^{n+1} = v^n + dt/m (m g + F_p + beta (u^{n+1} - v^{n+1}))
 //      <=>  m g + held = (m g + F_p + F_d) / (1 + a),  a = beta dt / m  (a = dt inv_m sum beta for a
-//      cluster), i.e. held = (F_p + F_d - a m g) / (1 + a) (the torque r x F is scaled by the same
-//      1/(1 + a)). It is unconditionally stable and monotone in the drag (the slip error is divided by
+//      cluster), i.e. held = (F_p + F_d - a m g) / (1 + a). A free cluster's rotation (session 28) is its own
+//      backward Euler: its generalised mass M + theta dt K, K = sum_q beta_q J_q^T J_q (rotation B and the cross
+//      term to its translation), solved exactly by the grain side (hold_forces; GrainSystem::implicit_cluster),
+//      its torque r x F held unscaled; a single grain's (resolved) torque is divided by 1 + theta (a + a_rot) as
+//      before. It is unconditionally stable and monotone in the drag (the slip error is divided by
 //      1 + a per step), and it keeps the fixed point: at terminal velocity m g + F_p + F_d = 0 whatever
 //      a. With contacts the NSCD sub-steps must see the same implicit drag, or a body at rest on a
 //      floor would put only 1/(1 + a) of its weight on it: the stepper sets

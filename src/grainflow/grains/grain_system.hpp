@@ -594,10 +594,10 @@ class GrainSystem {
   // coupling/coupled_stepper.hpp): the contacts then move the body with the inverse mass
   // 1 / (m (1 + theta a)), so that a body held by contacts carries its full weight (the drag reacts to
   // the velocity change the contacts make as it does to the held force's). Set by the coupling before
-  // every step, not part of the state (not saved); empty or 0: plain inverse mass. Rotation is not
-  // scaled (an unresolved grain's drag acts at its centre; for a resolved grain, whose held fluid
-  // torque is divided by 1 + theta (a + a_rot), contacts holding it by friction carry only part of
-  // that torque: not done). A driven set (set_fixed_motion with free axes) moves with 1 / (M (1 + k)),
+  // every step, not part of the state (not saved); empty or 0: plain inverse mass. A single grain's
+  // rotation is not scaled (an unresolved grain's drag acts at its centre; for a resolved grain, whose
+  // held fluid torque is divided by 1 + theta (a + a_rot), contacts holding it by friction carry only
+  // part of that torque: not done); a free cluster's is its generalised mass's (implicit_cluster below). A driven set (set_fixed_motion with free axes) moves with 1 / (M (1 + k)),
   // k its first body's factor, and under its load plus the sum of its bodies' bodies.force.
   std::vector<double> implicit_drag_factor;
   // Per body, theta b >= 0 of the rotational drag that the fluid coupling treats implicitly on a freely
