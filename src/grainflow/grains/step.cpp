@@ -198,21 +198,24 @@ void GrainSystem<dim>::update_world_inertia() {
     const Vec d = implicit_cluster_cross[b] / m_eff;
     cluster_shift_[b] = d;
     if constexpr (dim == 2) {
-      const double inertia = 1.0 / bodies.inverse_inertia[b][0] + implicit_cluster_rotation[b](0, 0) - m_eff * d.squaredNorm();
+      const double inertia =
+          1.0 / bodies.inverse_inertia[b][0] + implicit_cluster_rotation[b](0, 0) - m_eff * d.squaredNorm();
       world_inverse_inertia_[b](0, 0) = 1.0 / inertia;
     } else {
       const Vec3& ii = bodies.inverse_inertia[b];
       const Eigen::Matrix3d r = bodies.q[b].toRotationMatrix();
-      const Eigen::Matrix3d inertia = r * ii.cwiseInverse().asDiagonal() * r.transpose() + implicit_cluster_rotation[b] -
-                                      m_eff * (d.squaredNorm() * Eigen::Matrix3d::Identity() - d * d.transpose());
+      const Eigen::Matrix3d inertia =
+          r * ii.cwiseInverse().asDiagonal() * r.transpose() + implicit_cluster_rotation[b] -
+          m_eff * (d.squaredNorm() * Eigen::Matrix3d::Identity() - d * d.transpose());
       world_inverse_inertia_[b] = inertia.inverse();
     }
   }
 }
 
 // A free cluster's contacts between the detection and the set-up (substep): each lever arm from x + d instead of x
-// (sign -1: r - d), so that the sweeps, with the inverse mass 1 / m', the inverse inertia J'^-1 and the body's velocity
-// at x + d (compute_free_velocity), solve with its generalised mass A exactly; sign +1 puts them back (unshift_clusters).
+// (sign -1: r - d), so that the sweeps, with the inverse mass 1 / m', the inverse inertia J'^-1 and the body's
+// velocity at x + d (compute_free_velocity), solve with its generalised mass A exactly; sign +1 puts them back
+// (unshift_clusters).
 // A wall contact's rb is the wall's velocity, not an arm: only a body's side moves.
 template <int dim>
 void GrainSystem<dim>::shift_cluster_arms(double sign) {
