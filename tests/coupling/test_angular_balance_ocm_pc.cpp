@@ -486,7 +486,8 @@ Record run_cluster(const Cluster<dim>& cl, PorosityMethod porosity, int steps, d
       weighted += beta[q] * xq[q];
     }
     if constexpr (dim == 2)  // 2D: I dw is what it received (its rotation row of A, summed over the sub-steps)
-      rec.identity = std::max(rec.identity, std::abs(dw[0] / run.grains.bodies.inverse_inertia[b][0] - held.z()) / scale);
+      rec.identity =
+          std::max(rec.identity, std::abs(dw[0] / run.grains.bodies.inverse_inertia[b][0] - held.z()) / scale);
     const Vec<dim> centroid = weighted / beta_sum;  // B about the beta-weighted centre: its rank (3D)
     Eigen::Matrix3d stiffness = Eigen::Matrix3d::Zero();
     for (std::size_t q = 0; q < nq; ++q) {

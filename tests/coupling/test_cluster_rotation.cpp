@@ -1,11 +1,11 @@
-// The implicit rotation of a free rigid cluster in a fluid (hold_forces, GrainSystem::implicit_cluster; docs/coupling.md,
-// "A free cluster's rotation"; session 28, issue 4). A free body of several grains at arms r_q from its centre of mass
-// takes the drag beta_q (u_q - v - w x r_q) on each grain; its backward Euler is the generalised mass A = M + theta dt
-// K, K = sum_q beta_q J_q^T J_q, J_q = [1, -[r_q]x] (2D: J_q dV = dv + dw e_z x r_q), whose cross block -[s]x, s =
-// sum_q beta_q r_q, is nonzero for grains of different radii (their betas differ: the beta-weighted centre is not the
-// mass centre). The step is A dV = dt (G + F(V^n), T(V^n) - w x I w) + sum J_c^T P_c, F and T the fluid's force and
-// torque on the cluster at the step's start velocities (stepper.fluid_force, the grains' arms), G its weight, P_c the
-// contacts' impulses. What must hold:
+// The implicit rotation of a free rigid cluster in a fluid (hold_forces, GrainSystem::implicit_cluster;
+// docs/coupling.md, "A free cluster's rotation"; session 28, issue 4). A free body of several grains at arms r_q from
+// its centre of mass takes the drag beta_q (u_q - v - w x r_q) on each grain; its backward Euler is the generalised
+// mass A = M + theta dt K, K = sum_q beta_q J_q^T J_q, J_q = [1, -[r_q]x] (2D: J_q dV = dv + dw e_z x r_q), whose cross
+// block -[s]x, s = sum_q beta_q r_q, is nonzero for grains of different radii (their betas differ: the beta-weighted
+// centre is not the mass centre). The step is A dV = dt (G + F(V^n), T(V^n) - w x I w) + sum J_c^T P_c, F and T the
+// fluid's force and torque on the cluster at the step's start velocities (stepper.fluid_force, the grains' arms), G its
+// weight, P_c the contacts' impulses. What must hold:
 //   (a) a cluster of three grains of different radii (C != 0) thrown and spun in a quiescent liquid with stiff drag
 //       (a = dt sum beta / m about 10 to 30), three steps, one sub-step each: (v, w)^{n+1} - (v, w)^n equals the
 //       solve of the test's own (dim + n_spin)-square A built from the stepper's betas, the grains' arms and the
@@ -60,8 +60,14 @@ struct ClusterCase {
 // three spheres of 0.5, 0.3 and 0.4 mm bent in a 1.6 cm cube of 8^3 cells (mu 0.1: a about 10).
 ClusterCase<2> case2() {
   const Vec<2> at(0.43 * 0.02, 0.52 * 0.02);
-  return {{at, at + Vec<2>(6e-4, 0.0), at + Vec<2>(6e-4, 5e-4)}, {3e-4, 1.5e-4, 2e-4}, 1500.0, 0.1,
-          Vec<2>(0.02, -0.01), Dim<2>::Spin::Constant(30.0), 0.02, 16};
+  return {{at, at + Vec<2>(6e-4, 0.0), at + Vec<2>(6e-4, 5e-4)},
+          {3e-4, 1.5e-4, 2e-4},
+          1500.0,
+          0.1,
+          Vec<2>(0.02, -0.01),
+          Dim<2>::Spin::Constant(30.0),
+          0.02,
+          16};
 }
 ClusterCase<3> case3() {
   const Vec<3> at(0.44 * 0.016, 0.52 * 0.016, 0.5 * 0.016 + 3.7e-4);
@@ -78,7 +84,7 @@ ClusterCase<3> case3() {
 // The body's inertia in the world frame (2D: 1x1).
 template <int dim>
 Eigen::Matrix<double, Dim<dim>::n_spin, Dim<dim>::n_spin> world_inertia(const grains::GrainSystem<dim>& g,
-                                                                       std::size_t b) {
+                                                                        std::size_t b) {
   if constexpr (dim == 2) {
     return Eigen::Matrix<double, 1, 1>::Constant(1.0 / g.bodies.inverse_inertia[b][0]);
   } else {
@@ -117,12 +123,9 @@ Eigen::Matrix<double, dim, dim + Dim<dim>::n_spin> rigid_jacobian(const Vec<dim>
 // r_q x F_q + tau_q - w x I w) + `contact` (a generalised impulse), dV = A^-1 rhs; the stepper's betas, forces and
 // the grains' centres of its fluid step.
 template <int dim>
-Eigen::Matrix<double, dim + Dim<dim>::n_spin, 1> expected_change(const grains::GrainSystem<dim>& g,
-                                                                 const CoupledStepper<dim>& stepper, std::size_t b,
-                                                                 const Start<dim>& s, double dt,
-                                                                 const Eigen::Matrix<double, dim + Dim<dim>::n_spin, 1>&
-                                                                     contact,
-                                                                 double* cross_norm = nullptr) {
+Eigen::Matrix<double, dim + Dim<dim>::n_spin, 1> expected_change(
+    const grains::GrainSystem<dim>& g, const CoupledStepper<dim>& stepper, std::size_t b, const Start<dim>& s,
+    double dt, const Eigen::Matrix<double, dim + Dim<dim>::n_spin, 1>& contact, double* cross_norm = nullptr) {
   constexpr int ns = Dim<dim>::n_spin, n = dim + ns;
   using Spin = typename Dim<dim>::Spin;
   Eigen::Matrix<double, n, n> a = Eigen::Matrix<double, n, n>::Zero();
@@ -202,8 +205,8 @@ Record run(const ClusterCase<dim>& cl, PorosityMethod porosity, bool exact, int 
     EXPECT_EQ(report.grains.n_substeps, 1);
     rec.stiffness = std::max(rec.stiffness, report.max_implicit_factor);
     double cross = 0.0;
-    const auto expected = expected_change<dim>(box.grains, stepper, b, s, dt,
-                                               Eigen::Matrix<double, dim + ns, 1>::Zero(), &cross);
+    const auto expected =
+        expected_change<dim>(box.grains, stepper, b, s, dt, Eigen::Matrix<double, dim + ns, 1>::Zero(), &cross);
     const auto got = change_of<dim>(box.grains, b, s);
     rec.solve = std::max(rec.solve, (got - expected).norm() / got.norm());
     double arm_scale = 0.0;
@@ -233,9 +236,9 @@ Record run(const ClusterCase<dim>& cl, PorosityMethod porosity, bool exact, int 
       took = s.inertia * dw + dt * s.w.cross(Eigen::Vector3d(s.inertia * s.w));
     rec.row = std::max(rec.row, (received - took).norm() / l0);
     const test::Shares ocm = porosity == PorosityMethod::overlap ? test::ocm_shares<dim>(box, xq) : test::Shares{};
-    const test::AngularParts pc = test::angular_parts<dim>(box, stepper, rho_f, s.x, u0, v0, impulse, dt,
-                                                           Vec<dim>::Zero(),
-                                                           porosity == PorosityMethod::overlap ? &ocm : nullptr);
+    const test::AngularParts pc =
+        test::angular_parts<dim>(box, stepper, rho_f, s.x, u0, v0, impulse, dt, Vec<dim>::Zero(),
+                                 porosity == PorosityMethod::overlap ? &ocm : nullptr);
     const Eigen::Vector3d r = test::fluid_angular_change<dim>(box, rho_f, s.x, u0) + received;
     rec.identity = std::max({rec.identity, (r - pc.predicted()).norm() / l0, pc.fluid_identity.norm() / l0,
                              (pc.received - received).norm() / l0});
@@ -360,9 +363,10 @@ double resting_cluster_speed() {
 TEST(ClusterRotation, ContactsSeeTheClustersGeneralisedMass) {
   const auto k2 = kick_against_fixed_grain<2>(case2());
   const auto k3 = kick_against_fixed_grain<3>(case3());
-  std::printf("[cluster rotation] kick against a fixed grain: dV against the solve with the contact %.2e (2D), %.2e "
-              "(3D); |P| / m |dv| %.3g, %.3g\n",
-              k2.first, k3.first, k2.second, k3.second);
+  std::printf(
+      "[cluster rotation] kick against a fixed grain: dV against the solve with the contact %.2e (2D), %.2e "
+      "(3D); |P| / m |dv| %.3g, %.3g\n",
+      k2.first, k3.first, k2.second, k3.second);
   EXPECT_LT(k2.first, 1e-12);
   EXPECT_LT(k3.first, 1e-12);
   EXPECT_GT(k2.second, 0.1);  // premise: the contact's impulse is a large part of the change

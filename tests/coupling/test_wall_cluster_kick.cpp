@@ -259,8 +259,10 @@ void check(const WallClusterRecord& r, const char* name) {
   EXPECT_LT(r.torque_row, 1e-10);        // (c)
   EXPECT_LT(r.linear, 1e-10);            // (d)
   std::printf(
-      "[cluster at a wall, %s] a %.1f, the turn's moment %.3g, the floor's moment %.3g (its turn part %.3g) of I |w_0|; floor |u| "
-      "%.1e m/s, boundary impulse vs the shares %.1e, cluster row %.1e, split %.1e, dt T_F vs the held %.1e (of I |w_0|), "
+      "[cluster at a wall, %s] a %.1f, the turn's moment %.3g, the floor's moment %.3g (its turn part %.3g) of I "
+      "|w_0|; floor |u| "
+      "%.1e m/s, boundary impulse vs the shares %.1e, cluster row %.1e, split %.1e, dt T_F vs the held %.1e (of I "
+      "|w_0|), "
       "linear %.1e of m |v_0|\n",
       name, r.stiffness, r.q, r.floor_moment, r.floor_turn_moment, r.wall_velocity, r.given_mismatch, r.cluster_row,
       r.split, r.torque_row, r.linear);

@@ -86,8 +86,8 @@ void CoupledStepper<dim>::give_backward_euler_impulse(double dt) {
           if (!motion->free[static_cast<std::size_t>(c)]) change[c] = 0.0;
       }
     } else if (clusters && g.implicit_cluster[b]) {  // a free cluster's rotational part (above)
-      change += Dim<dim>::spin_cross(Spin(g.bodies.omega[b] - body_omega_start_[b]),
-                                     Point(x_[q] - body_position_start_[b]));
+      change +=
+          Dim<dim>::spin_cross(Spin(g.bodies.omega[b] - body_omega_start_[b]), Point(x_[q] - body_position_start_[b]));
     }
     const Point impulse = dt * beta_stiff_[q] * change;
     for (int k = share_offsets_[q]; k < share_offsets_[q + 1]; ++k) {

@@ -597,8 +597,9 @@ class GrainSystem {
   // every step, not part of the state (not saved); empty or 0: plain inverse mass. A single grain's
   // rotation is not scaled (an unresolved grain's drag acts at its centre; for a resolved grain, whose
   // held fluid torque is divided by 1 + theta (a + a_rot), contacts holding it by friction carry only
-  // part of that torque: not done); a free cluster's is its generalised mass's (implicit_cluster below). A driven set (set_fixed_motion with free axes) moves with 1 / (M (1 + k)),
-  // k its first body's factor, and under its load plus the sum of its bodies' bodies.force.
+  // part of that torque: not done); a free cluster's is its generalised mass's (implicit_cluster below). A driven set
+  // (set_fixed_motion with free axes) moves with 1 / (M (1 + k)), k its first body's factor, and under its load plus
+  // the sum of its bodies' bodies.force.
   std::vector<double> implicit_drag_factor;
   // Per body, theta b >= 0 of the rotational drag that the fluid coupling treats implicitly on a freely
   // rotating fixed set (b = dt sum_i beta_i |r_i,perp|^2 / I, coupling/grain_forces.cpp,

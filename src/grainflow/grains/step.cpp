@@ -204,9 +204,9 @@ void GrainSystem<dim>::update_world_inertia() {
     } else {
       const Vec3& ii = bodies.inverse_inertia[b];
       const Eigen::Matrix3d r = bodies.q[b].toRotationMatrix();
-      const Eigen::Matrix3d inertia =
-          r * ii.cwiseInverse().asDiagonal() * r.transpose() + implicit_cluster_rotation[b] -
-          m_eff * (d.squaredNorm() * Eigen::Matrix3d::Identity() - d * d.transpose());
+      const Eigen::Matrix3d inertia = r * ii.cwiseInverse().asDiagonal() * r.transpose() +
+                                      implicit_cluster_rotation[b] -
+                                      m_eff * (d.squaredNorm() * Eigen::Matrix3d::Identity() - d * d.transpose());
       world_inverse_inertia_[b] = inertia.inverse();
     }
   }
