@@ -474,6 +474,9 @@ TEST(JiggingExample, PulsedFlowSinksTheHeavyGrainsAndStillWaterDoesNot) {
 //    the exact momentum exchange and the resting-contact law, 0.013-0.020 m/s at 1.5 s, on the bound
 //    and build-dependent, so the shortened run now ends at 2.0 s instead of 1.5 s: 0.009 m/s there,
 //    runout 98.3 mm against the dry 160.2 mm).
+// Session 28 (2026-12-16, a free cluster's implicit rotation, tree of c49dc19), this test's run: runout 96.7 against
+// 167.2 mm (0.58), fastest front 0.181 m/s immersed, 0.506 m/s dry, 0.000 m/s at the end (main's bd53dc3: 96.2,
+// 167.2, 0.183, 0.506, 0.003; examples/avalanche-2d/README.md).
 namespace {
 std::string run_variant(const std::string& example, const std::string& file, const std::vector<std::string>& overrides,
                         const std::string& tag) {
