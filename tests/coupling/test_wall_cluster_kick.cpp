@@ -1,27 +1,28 @@
 // exact_momentum's kick for a free cluster next to a no-slip wall (CoupledParameters::exact_momentum; docs/coupling.md
-// "How momentum is exchanged", *A free cluster's rotation* and *At a wall*; session 27, helper H7). Since session 27
-// the kick returns a free cluster's rotational backward-Euler part Q = dt (a T_h - s x dv_b) (a = dt sum_q beta_q / m,
-// s = sum_q beta_q (x_q - x_b^n), T_h the held torque bodies.torque) as a turn dw' about the grains' beta-weighted
-// centre x_beta, impulses I_q = dt beta_q (dv_b + dw' x (x_q - x_beta)), dw' = B^+ Q / dt, B = sum_q beta_q (|r'|^2 -
-// r' r'^T) (test_angular_balance_ocm_pc.cpp checks it in a periodic box). Since session 25 a node with a velocity
-// condition keeps it and its share of the kick goes to its boundary's force (test_wall_kick.cpp). Here the cluster's
-// grains lie in the first layer of elements above a no-slip floor, so that their node shares reach the floor's nodes,
-// and the turn's impulses meet that rule. What must hold, per step:
+// "How momentum is exchanged", *A free cluster's rotation* and *At a wall*; session 27, helper H7; rebooked session
+// 28). Since session 28 a free cluster's step is the exact backward Euler of its generalised mass (hold_forces,
+// GrainSystem::implicit_cluster; test_cluster_rotation.cpp) and the kick returns what it took from the drag, I_q = dt
+// beta_q (dv_b + dw_b x r_q), r_q = x_q - x_b^n (session 27's was a turn about the grains' beta-weighted centre
+// returning Q = dt (a T_h - s x dv_b)); the stepper's held torque bodies.torque is the fluid's T_F itself. Since
+// session 25 a node with a velocity condition keeps it and its share of the kick goes to its boundary's force
+// (test_wall_kick.cpp). Here the cluster's grains lie in the first layer of elements above a no-slip floor, so that
+// their node shares reach the floor's nodes, and the turn's impulses meet that rule. What must hold, per step:
 //   (a) the floor's nodes keep their velocity (0; the turn must not move them either), to 1e-12 m/s (a slip floor:
 //       u . n = 0, the kick's normal part passed on, its tangential part kept; the third test);
 //   (b) what the floor took, stepper.boundary_impulse(), is exactly the floor nodes' shares of the impulses I_q
 //       rebuilt by the test (P1 weights at x_q, brute force), the turn's included, to 1e-12 of the kick's largest
 //       node impulse (round-off of a few sums);
 //   (c) the cluster's angular row about x_b^n: the fluid step gave it dt T_F = dt sum_q r_q x (F_p,q + beta_q (u*(x_q)
-//       - v_q^n)) (r_q = x_q - x_b^n, u* the solve's field, stepper.fluid_velocity_at_grains), the cluster took dt T_h
-//       (2D: I dw, asserted), and the kick returned the rest:
-//         dt T_F - dt T_h = sum_q r_q x I_q = sum_{free a} r_a x K_a + sum_{floor i} r_i x G_i,
-//       K_a the free nodes' kick, G_i = boundary_impulse (sum_a s_qa r_a = r_q: P1 reproduces the arms), so the floor
-//       takes sum_i r_i x G_i of the moment the kick cannot give its held nodes; asserted to 1e-10 of I |w_0| (the
-//       identity is algebraic: a few sums at round-off ~1e-15 and the solve's 1e-12 residual; the same tolerance as
-//       test_angular_balance_ocm_pc.cpp's identities);
-//   (d) the linear balance with the walls' force: dP_fluid + m dv_b + dt (F_bottom + F_top) = 0 (the turn's impulses
-//       sum to zero; test_wall_kick.cpp's channel balance), to 1e-10 of m |v_0|.
+//       - v_q^n)) (u* the solve's field, stepper.fluid_velocity_at_grains), the stepper's held torque (asserted), and
+//       in 2D the cluster took I dw = dt T_F - sum_q r_q x I_q (its row of A over the sub-steps; in 3D the explicit
+//       gyroscopic term and the world inertia's turn over the four sub-steps move it: test_cluster_rotation.cpp
+//       checks it with one sub-step), and the kick's moment splits as sum_q r_q x I_q = sum_{free a} r_a x K_a +
+//       sum_{floor i} r_i x G_i, K_a the free nodes' kick, G_i = boundary_impulse (sum_a s_qa r_a = r_q: P1 reproduces
+//       the arms), so the floor takes sum_i r_i x G_i of the moment the kick cannot give its held nodes; asserted to
+//       1e-10 of I |w_0| (algebraic identities: a few sums at round-off ~1e-15 and the solve's 1e-12 residual; the
+//       same tolerance as test_angular_balance_ocm_pc.cpp's identities);
+//   (d) the linear balance with the walls' force: dP_fluid + m dv_b + dt (F_bottom + F_top) = 0 (test_wall_kick.cpp's
+//       channel balance), to 1e-10 of m |v_0|.
 // The fluid's own angular rows at the floor (its reactions' moment) are not checked: fluid::Solver gives the
 // boundary's force only (force(name)), no per-node reaction or moment.
 // The set-up: a channel 4 m wide, 8 cells (h = 0.5 m; Stokes, backward Euler, no gravity), periodic in x (and z), a
@@ -29,25 +30,16 @@
 // beta dt / m about 40, stiff), mid-channel in x (and z) so that no share reaches a periodic node, 0.1 to 0.4 m above
 // the floor, thrown at (0.5, -0.3(, 0.2)) m/s and spun at 5 rad/s (2D: an L; 3D: four spheres not in a line), six steps
 // of 50 ms.
-// (c)'s first equation is the cluster's row with the test's own impulses (Q's derivation against the stepper's held
-// torque and states); the second, with the stepper's boundary_impulse, and (b) are what see the stepper's kick at the
-// floor.
-// Measured (2026-12-16, 2D / 3D): a = 63 / 61; |Q| 54 / 73 of I |w_0| (the cluster's inertia is small against the
-// drag's arms), the floor's moment 24 / 58 of it, its turn part 10 / 33 (asserted > 1e-2: the turn reaches the floor;
-// |Q| asserted > 1e-1); floor |u| 0 m/s; boundary impulse against the shares 1.4e-16 / 6.1e-16; cluster row 1.3e-14 /
-// 2.1e-14; split 3.2e-15 / 1.5e-14; 2D I dw - dt T_h 4e-16; linear 1.8e-13 / 1.0e-13 of m |v_0|.
-// Breaking it (each fails, measured 2D / 3D): in exact_momentum.cpp no turn (main before session 27): boundary impulse
-// against the shares 0.34 / 0.99, split 10 / 33; the turn about x_b instead of x_beta: 0.12 / 0.14, split 1.5 / 5.0,
-// linear 6.9 / 6.8; the kick before session 25 (nothing passed on, written into the floor's nodes): floor |u| 4.9 /
-// 0.53 m/s, boundary impulse 1.0 / 1.0, split 24 / 58. In the test: the impulses without the turn (the fourth test):
-// boundary impulse 0.38 / 2.8, cluster row 54 / 73.
-// A slip floor (2D / 3D): |u . n| at its nodes 9e-25 / 1.5e-25 m/s, boundary impulse against the normal parts of the
-// shares 7.9e-17 / 2.7e-16, the floor's moment 3.3 / 29 (the turn's part 5.8 / 19), cluster row 1.3e-14 / 1.9e-14,
-// split 4.0e-15 / 2.4e-15, linear 1.1e-12 / 3.7e-13. Passing a slip node's whole share on (not its normal part)
-// fails it (boundary impulse 1.0 / 1.0, split 8.5 / 26), and so does no turn (0.25 / 0.46, split 5.8 / 19).
+// Measured (2026-12-16, session 28, 2D / 3D): a = 63 / 61; the kick's turn's moment 55 / 74 of I |w_0|, the floor's
+// moment 24 / 58, its turn part 8.9 / 34 (asserted > 1e-2: the turn reaches the floor; the turn's moment asserted >
+// 1e-1); floor |u| 0 m/s; boundary impulse against the shares 1.4e-16 / 1.6e-16; the cluster row (2D) 7.4e-15; split
+// 1.6e-15 / 1.4e-14; dt T_F against the held torque 3.2e-15 / 9.6e-15; linear 7.9e-14 / 9.8e-14 of m |v_0|. A slip
+// floor: |u . n| 1.5e-24 / 7.2e-26 m/s, boundary impulse against the normal parts of the shares 5.0e-17 / 1.1e-16, the
+// floor's moment 3.3 / 30 (the turn's part 5.3 / 20), cluster row 2.7e-14, split 6.0e-15 / 4.8e-15, linear 4.0e-12 /
+// 1.4e-13. In the test, the impulses without the turn (the fourth test): boundary impulse 0.99 / 0.83, cluster row 55
+// (2D). (Session 27's figures, with its turn about x_beta: docs/coupling.md's history.)
 #include <gtest/gtest.h>
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -67,13 +59,13 @@ namespace {
 struct WallClusterRecord {
   double wall_velocity = 0.0;      // (a) largest |u| at the floor's nodes [m/s]
   double given_mismatch = 0.0;     // (b) largest |G_stepper - G_test| of the largest node impulse
-  double cluster_row = 0.0;        // (c) worst |dt T_F - dt T_h - sum r_q x I_q| of I |w_0|
+  double cluster_row = 0.0;        // (c) 2D: worst |dt T_F - sum r_q x I_q - I dw| of I |w_0|
   double split = 0.0;              // (c) worst |sum r_q x I_q - (free nodes' + floor's moments)| of I |w_0|
-  double inertia_row = 0.0;        // 2D: worst |I dw - dt T_h| of I |w_0|
+  double torque_row = 0.0;         // worst |dt T_F (the test's) - dt bodies.torque| of I |w_0|
   double linear = 0.0;             // (d) worst |dP_fluid + m dv_b + dt F_walls| of m |v_0|
   double floor_moment = 0.0;       // largest |sum_i r_i x G_i| of I |w_0|
   double floor_turn_moment = 0.0;  // largest |the turn's part of it| of I |w_0|
-  double q = 0.0;                  // largest |Q| of I |w_0|
+  double q = 0.0;                  // largest |sum r_q x dt beta_q dw x r_q| of I |w_0| (the kick's turn)
   double stiffness = 0.0;          // largest a
 };
 
@@ -160,53 +152,26 @@ WallClusterRecord wall_cluster(bool slip = false, bool with_turn_in_test = true)
     for (int i = 0; i < m.n_nodes(); ++i) held[std::size_t(i)] = fluid.velocity_constraint(i, frames[std::size_t(i)]);
     rec.stiffness = std::max(rec.stiffness, report.max_implicit_factor);
     const Vec<dim> dv = grains.bodies.v[b] - v_start;
-    Eigen::Vector3d held_torque = Eigen::Vector3d::Zero();  // dt T_h as a 3-vector
-    if constexpr (dim == 2) {
+    const Spin dw = grains.bodies.omega[b] - w_start;
+    Eigen::Vector3d held_torque = Eigen::Vector3d::Zero();  // dt T_F, the stepper's held torque (bodies.torque)
+    if constexpr (dim == 2)
       held_torque.z() = dt * grains.bodies.torque[b][0];
-      rec.inertia_row = std::max(
-          rec.inertia_row,
-          std::abs((grains.bodies.omega[b][0] - w_start[0]) / grains.bodies.inverse_inertia[b][0] - held_torque.z()) /
-              l0);
-    } else {
+    else
       held_torque = dt * grains.bodies.torque[b];
-    }
     const auto& beta = stepper.exchange_coefficients();
     const auto& xq = stepper.fluid_step_centres();
     const auto& fpq = stepper.pressure_force();
     const auto& ug = stepper.fluid_velocity_at_grains();
-    // Q and the turn (test_angular_balance_ocm_pc.cpp's run_cluster)
-    double beta_sum = 0.0;
-    Vec<dim> first = Vec<dim>::Zero(), weighted = Vec<dim>::Zero();
-    for (std::size_t q = 0; q < nq; ++q) {
-      beta_sum += beta[q];
-      first += beta[q] * (xq[q] - xb);
-      weighted += beta[q] * xq[q];
-    }
-    const Eigen::Vector3d q_term = dt * beta_sum / mass * held_torque - dt * test::moment(first, dv);
-    rec.q = std::max(rec.q, q_term.norm() / l0);
-    const Vec<dim> centroid = weighted / beta_sum;
-    Eigen::Matrix3d stiffness = Eigen::Matrix3d::Zero();
-    for (std::size_t q = 0; q < nq; ++q) {
-      Eigen::Vector3d r = Eigen::Vector3d::Zero();
-      r.head<dim>() = xq[q] - centroid;
-      stiffness += beta[q] * (r.squaredNorm() * Eigen::Matrix3d::Identity() - r * r.transpose());
-    }
-    Eigen::Vector3d turn_rate = Eigen::Vector3d::Zero();
-    {
-      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(stiffness);
-      const double largest = eigen.eigenvalues().cwiseAbs().maxCoeff();
-      for (int k = 0; k < 3; ++k)
-        if (eigen.eigenvalues()[k] > 1e-12 * largest)
-          turn_rate += eigen.eigenvectors().col(k) * (eigen.eigenvectors().col(k).dot(q_term) / eigen.eigenvalues()[k]);
-      turn_rate /= dt;
-    }
+    // the kick's impulses I_q = dt beta_q (dv_b + dw_b x r_q), r_q = x_q - x_b^n (test_cluster_rotation.cpp), the turn
+    // dt beta_q dw_b x r_q left out with with_turn_in_test = false
     std::vector<Vec<dim>> impulse(nq), turn_impulse(nq);
+    Eigen::Vector3d turn_moment = Eigen::Vector3d::Zero();
     for (std::size_t q = 0; q < nq; ++q) {
-      Eigen::Vector3d r = Eigen::Vector3d::Zero();
-      r.head<dim>() = xq[q] - centroid;
-      turn_impulse[q] = dt * beta[q] * Vec<dim>(turn_rate.cross(r).head<dim>());
+      turn_impulse[q] = dt * beta[q] * Dim<dim>::spin_cross(dw, Vec<dim>(xq[q] - xb));
       impulse[q] = dt * beta[q] * dv + (with_turn_in_test ? turn_impulse[q] : Vec<dim>::Zero());
+      turn_moment += test::moment(Vec<dim>(xq[q] - xb), turn_impulse[q]);
     }
+    rec.q = std::max(rec.q, turn_moment.norm() / l0);
     // the impulses over the P1 shares at x_q (the grains are mid-channel: no periodic node among them)
     const auto nodes_n = std::size_t(m.n_nodes());
     std::vector<double> spread(dim * nodes_n, 0.0), spread_turn(dim * nodes_n, 0.0);
@@ -266,7 +231,13 @@ WallClusterRecord wall_cluster(bool slip = false, bool with_turn_in_test = true)
       gave += dt * test::moment(Vec<dim>(xq[q] - xb), Vec<dim>(fpq[q] + beta[q] * (ug[q] - v0[q])));
       kicked += test::moment(Vec<dim>(xq[q] - xb), impulse[q]);
     }
-    rec.cluster_row = std::max(rec.cluster_row, (gave - held_torque - kicked).norm() / l0);
+    // the stepper's held torque is T_F itself (no factor: the cluster's step solves with its generalised mass), the
+    // test's dt T_F to round-off; 2D: what the cluster received, dt T_F - sum_q r_q x I_q, is I dw (its row of A summed
+    // over the sub-steps; 3D's explicit gyroscopic term and the world inertia's turn over the four sub-steps move it)
+    rec.torque_row = std::max(rec.torque_row, (gave - held_torque).norm() / l0);
+    if constexpr (dim == 2)
+      rec.cluster_row =
+          std::max(rec.cluster_row, std::abs(gave.z() - kicked.z() - dw[0] / grains.bodies.inverse_inertia[b][0]) / l0);
     rec.split = std::max(rec.split, (kicked - free_moment - floor_moment).norm() / l0);
     rec.floor_moment = std::max(rec.floor_moment, floor_moment.norm() / l0);
     rec.floor_turn_moment = std::max(rec.floor_turn_moment, floor_turn.norm() / l0);
@@ -285,14 +256,16 @@ void check(const WallClusterRecord& r, const char* name) {
   EXPECT_LT(r.given_mismatch, 1e-12);    // (b)
   EXPECT_LT(r.cluster_row, 1e-10);       // (c)
   EXPECT_LT(r.split, 1e-10);             // (c)
-  EXPECT_LT(r.inertia_row, 1e-10);       // 2D
+  EXPECT_LT(r.torque_row, 1e-10);        // (c)
   EXPECT_LT(r.linear, 1e-10);            // (d)
   std::printf(
-      "[cluster at a wall, %s] a %.1f, |Q| %.3g, the floor's moment %.3g (its turn part %.3g) of I |w_0|; floor |u| "
-      "%.1e m/s, boundary impulse vs the shares %.1e, cluster row %.1e, split %.1e, I dw - dt T_h %.1e (of I |w_0|), "
+      "[cluster at a wall, %s] a %.1f, the turn's moment %.3g, the floor's moment %.3g (its turn part %.3g) of I "
+      "|w_0|; floor |u| "
+      "%.1e m/s, boundary impulse vs the shares %.1e, cluster row %.1e, split %.1e, dt T_F vs the held %.1e (of I "
+      "|w_0|), "
       "linear %.1e of m |v_0|\n",
       name, r.stiffness, r.q, r.floor_moment, r.floor_turn_moment, r.wall_velocity, r.given_mismatch, r.cluster_row,
-      r.split, r.inertia_row, r.linear);
+      r.split, r.torque_row, r.linear);
 }
 
 }  // namespace
@@ -314,10 +287,9 @@ TEST(WallClusterKick, WithoutTheTurnTheFloorsImpulseAndTheClusterRowDoNotClose) 
   const WallClusterRecord r2 = wall_cluster<2>(false, false), r3 = wall_cluster<3>(false, false);
   EXPECT_GT(r2.given_mismatch, 1e-3);
   EXPECT_GT(r3.given_mismatch, 1e-3);
-  EXPECT_GT(r2.cluster_row, 1e-2);
-  EXPECT_GT(r3.cluster_row, 1e-2);
+  EXPECT_GT(r2.cluster_row, 1e-2);  // (2D only: 3D has no cluster row, the wall's impulse sees it)
   std::printf(
       "[cluster at a wall, the test's kick without the turn] boundary impulse vs the shares %.2e / %.2e, "
-      "cluster row %.2e / %.2e (2D / 3D)\n",
-      r2.given_mismatch, r3.given_mismatch, r2.cluster_row, r3.cluster_row);
+      "cluster row %.2e (2D)\n",
+      r2.given_mismatch, r3.given_mismatch, r2.cluster_row);
 }

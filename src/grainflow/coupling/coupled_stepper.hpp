@@ -38,8 +38,11 @@
 //      is exactly backward Euler in the drag over dt:
 //        v^{n+1} = v^n + dt/m (m g + F_p + beta (u^{n+1} - v^{n+1}))
 //      <=>  m g + held = (m g + F_p + F_d) / (1 + a),  a = beta dt / m  (a = dt inv_m sum beta for a
-//      cluster), i.e. held = (F_p + F_d - a m g) / (1 + a) (the torque r x F is scaled by the same
-//      1/(1 + a)). It is unconditionally stable and monotone in the drag (the slip error is divided by
+//      cluster), i.e. held = (F_p + F_d - a m g) / (1 + a). A free cluster's rotation (session 28) is its own
+//      backward Euler: its generalised mass M + theta dt K, K = sum_q beta_q J_q^T J_q (rotation B and the cross
+//      term to its translation), solved exactly by the grain side (hold_forces; GrainSystem::implicit_cluster),
+//      its torque r x F held unscaled; a single grain's (resolved) torque is divided by 1 + theta (a + a_rot) as
+//      before. It is unconditionally stable and monotone in the drag (the slip error is divided by
 //      1 + a per step), and it keeps the fixed point: at terminal velocity m g + F_p + F_d = 0 whatever
 //      a. With contacts the NSCD sub-steps must see the same implicit drag, or a body at rest on a
 //      floor would put only 1/(1 + a) of its weight on it: the stepper sets
@@ -731,13 +734,12 @@ class CoupledStepper {
   std::vector<Spin> body_omega_start_;
   std::vector<double> correction_impulse_, fluid_node_mass_, nodal_pressure_gradient_;
   std::vector<Point> wheel_dv_;  // per fixed group: a wheel's centre velocity change along its free axes
-  // A free cluster's rotational part (give_backward_euler_impulse): per body its centre at the step's start, the
-  // beta-weighted centre of its grains and the turn dw' whose impulses dt beta_q dw' x (x_q - that centre) return the
-  // part of its torque that hold_forces' 1 / (1 + a) took.
-  std::vector<Point> body_position_start_, cluster_centre_;
-  std::vector<Spin> cluster_turn_;
-  std::vector<double> cluster_beta_;  // per body: sum_q beta_q over its grains (-1: a grain the kick leaves out)
-  std::vector<Eigen::Matrix<double, Dim<dim>::n_spin, Dim<dim>::n_spin>> cluster_stiffness_;  // per body: B
+  // Per body its centre at the step's start (give_backward_euler_impulse: a free cluster's arms r_q = x_q - x_b^n).
+  std::vector<Point> body_position_start_;
+  // Per body (hold_forces, free clusters with implicit drag): s = sum_q beta_q r_q and B = sum_q beta_q [r_q]x^T
+  // [r_q]x over its grains (arms from its centre at the step's start).
+  std::vector<Point> cluster_first_;
+  std::vector<Eigen::Matrix<double, Dim<dim>::n_spin, Dim<dim>::n_spin>> cluster_stiffness_;
   // Per node (give_backward_euler_impulse): the kick's part that its velocity condition passed to the boundary
   // [N s], the number of its prescribed directions (fluid::Solver::velocity_constraint) and the node whose
   // velocity it follows (itself, or a periodic image's representative).
