@@ -213,10 +213,10 @@ void CoupledStepper<dim>::hold_forces(double dt, double theta, const std::vector
   // s = sum_q beta_q r_q and B = sum_q beta_q [r_q]x^T [r_q]x (2D: sum_q beta_q |r_q|^2), r_q = x_q - x_b the arms at
   // the step's start (`centres`: the corrector's too, as the rotating sets' stiffness, hold_driven_sets).
   using SpinMatrix = typename grains::GrainSystem<dim>::SpinMatrix;
+  const auto free_cluster = [&](std::size_t b) { return !bodies.fixed[b] && bodies.n_particles[b] >= 2; };
   bool any_cluster = false;
   if (parameters_.implicit_grain_drag)
-    for (std::size_t b = 0; b < n_bodies && !any_cluster; ++b)
-      any_cluster = !bodies.fixed[b] && bodies.n_particles[b] >= 2;
+    for (std::size_t b = 0; b < n_bodies && !any_cluster; ++b) any_cluster = free_cluster(b);
   if (any_cluster) {
     cluster_first_.assign(n_bodies, Point::Zero());
     cluster_stiffness_.assign(n_bodies, SpinMatrix::Zero());
@@ -231,7 +231,7 @@ void CoupledStepper<dim>::hold_forces(double dt, double theta, const std::vector
   for (std::size_t q = 0; q < n; ++q) {
     const auto b = static_cast<std::size_t>(g.particles.body[q]);
     bodies.force[b] += force_[q];
-    if (any_cluster && !bodies.fixed[b] && bodies.n_particles[b] >= 2) {
+    if (any_cluster && free_cluster(b)) {
       const Point r = centres[q] - bodies.x[b];
       cluster_first_[b] += beta_stiff_[q] * r;
       for (int k = 0; k < D::n_spin; ++k)  // column k: r x (e_k x r) = (|r|^2 1 - r r^T) e_k (2D: |r|^2)
@@ -267,7 +267,7 @@ void CoupledStepper<dim>::hold_forces(double dt, double theta, const std::vector
       const double k = theta * a + (bodies.fixed[b] ? 0.0 : added_mass_body_[b] * inverse_mass);
       bodies.force[b] = (bodies.force[b] - k * m * g.gravity) / (1.0 + k);
       g.implicit_drag_factor[b] = k;  // the contacts' impulses see the same implicit drag (and added mass)
-      if (any_cluster && !bodies.fixed[b] && bodies.n_particles[b] >= 2) {
+      if (any_cluster && free_cluster(b)) {
         // A free cluster (file comment of grains::GrainSystem::implicit_cluster; docs/coupling.md, "A free
         // cluster's rotation"): the drag on grain q at its velocity v + w x r_q, backward Euler with weight theta,
         // is the generalised stiffness K = sum_q beta_q J_q^T J_q, J_q = [1, -[r_q]x]: translation sum beta 1,

@@ -162,7 +162,7 @@ class CoupledRun final : public RunModel {
   // step would throw. The stepper is made again afterwards (the first step locates the grains without a hint, as
   // before) and the fluid's porosity and solid flux are put back: a restart that passes runs bit for bit as it did
   // without the check. Nothing to do with OCM and the staggered scheme.
-  void check_restart(const std::string& dir, long step) override {
+  void check_restart(const std::string& dir, long step, const Case& checkpoint_case) override {
     if (takes_resolved_grains(case_)) return;
     auto& fluid = fluid_->solver();
     std::vector<double> porosity = fluid.porosity(), solid_flux = fluid.solid_flux();
@@ -177,10 +177,8 @@ class CoupledRun final : public RunModel {
       // The checkpoint's case (dir/case.toml, as it was: nothing is written) takes the grains when it is OCM and
       // staggered: then this restart's --set is what is refused, and the restart without it continues. Else (a
       // grain come into finer elements in the last step) the restart that switches to OCM and staggered does.
-      Case before;
-      config::parse_file(dir + "/case.toml", before);
       std::string hint = refused.hint() + "; the restart wrote nothing in " + dir;
-      if (takes_resolved_grains(before)) {
+      if (takes_resolved_grains(checkpoint_case)) {
         hint += ": `grainflow restart " + dir + "` without this --set continues with the case of its checkpoint (" +
                 dir + "/case.toml)";
       } else {

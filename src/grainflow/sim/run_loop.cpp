@@ -63,7 +63,8 @@ class Loop {
     model_.prepare_restart();
     read_checkpoint();
     apply_restart_motions();
-    model_.check_restart(dir_, step_);
+    config::parse_file(dir_ + "/case.toml", checkpoint_case_);  // the case the checkpoint was written with
+    model_.check_restart(dir_, step_, checkpoint_case_);
     std::optional<io::MonitorWriter::Reopening> monitors;
     if (writer_) {
       monitors.emplace(
@@ -200,10 +201,7 @@ class Loop {
   void note_restart_case() {
     Case resolved = case_;  // to_toml visits (non-const)
     pending_case_text_ = config::to_toml(resolved);
-    Case before;
-    config::parse_file(dir_ + "/case.toml", before);
-    case_pending_ = config::to_toml(before) != pending_case_text_;
-    if (case_pending_) checkpoint_case_ = std::move(before);
+    case_pending_ = config::to_toml(checkpoint_case_) != pending_case_text_;  // (resume parsed dir/case.toml)
     if (!case_pending_) write_restart_case();
   }
   // The case of the last checkpoint (dir/case.toml): the one restarted with, but the one before its --set while
@@ -362,7 +360,7 @@ class Loop {
   // Restart: the case restarted with, to write as case.toml (case_pending_: not written yet).
   std::string pending_case_text_;
   bool case_pending_ = false;
-  Case checkpoint_case_;  // while case_pending_: the case of the last checkpoint (dir/case.toml, before the --set)
+  Case checkpoint_case_;  // a restart's: the case its checkpoint was written with (dir/case.toml, before the --set)
 };
 
 }  // namespace

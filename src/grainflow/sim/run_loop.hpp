@@ -69,8 +69,9 @@ class RunModel {
   // output (the last one written is output_index - 1).
   virtual void load(std::istream& in, const std::string& dir, long output_index) = 0;
   // Restart: refusals of the loaded state under the case restarted with (its --set), after load and before
-  // anything in dir is written; step: the checkpoint's step count (the restart's first step is step + 1).
-  virtual void check_restart(const std::string& /*dir*/, long /*step*/) {}
+  // anything in dir is written; step: the checkpoint's step count (the restart's first step is step + 1);
+  // checkpoint_case: the case the checkpoint was written with (dir/case.toml, before this restart's --set).
+  virtual void check_restart(const std::string& /*dir*/, long /*step*/, const Case& /*checkpoint_case*/) {}
   // After step() threw: the restart from the last checkpoint (in dir; checkpoint_case: its case, dir/case.toml)
   // that continues, where the plain `grainflow restart DIR` would be refused again ("`grainflow restart DIR --set
   // KEY=VALUE` continues from the last checkpoint (why)", what the refusal's hint names); "" where the plain one
